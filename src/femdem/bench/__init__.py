@@ -1,0 +1,8 @@
+"""Performance benchmarks behind ``femdem bench NAME``; each prints one JSON line.
+
+Each module provides ``DESCRIPTION``, ``add_arguments(parser)`` and ``run(args) -> dict``.
+"""
+
+BENCHES = {
+    "dem": "femdem.bench.dem",
+}

@@ -1,0 +1,163 @@
+"""The ``femdem`` command line.
+
+Every command has ``--help``. Bad input ends with one line on stderr and exit status 2 (``--debug`` shows
+the traceback); outputs are written to a temporary folder and renamed into place when complete.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import json
+import sys
+from pathlib import Path
+
+from femdem import __version__
+from femdem.errors import InputError, SimulationError
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with one-line errors (exit status 2)."""
+
+    def error(self, message):  # noqa: D401 - argparse API
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def parse_set(items: list[str] | None) -> dict[str, str]:
+    """``--set a.b=v`` items into a dict of raw strings (each study/case converts and validates)."""
+    out: dict[str, str] = {}
+    for item in items or []:
+        if "=" not in item:
+            raise InputError(f"--set {item}: expected key=value")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        if not key:
+            raise InputError(f"--set {item}: empty key")
+        out[key] = value.strip()
+    return out
+
+
+# Top-level commands that live beside their implementation; each module has register(subparsers, add_common).
+COMMAND_MODULES = [
+    "femdem.dem.packing_cli",
+    "femdem.materials.calibration_cli",
+]
+
+
+def _add_common(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.add_argument("--debug", action="store_true", help="show tracebacks")
+
+
+def _load(registry: dict[str, str], name: str):
+    """The module of a registered study/bench, or None while it is not built (then it is not offered)."""
+    try:
+        return importlib.import_module(registry[name])
+    except ModuleNotFoundError as exc:
+        if exc.name != registry[name]:
+            raise
+        return None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from femdem.bench import BENCHES
+    from femdem.studies import STUDIES
+
+    parser = _Parser(prog="femdem", description="Combined finite/discrete element simulation of concrete "
+                     "structures under severe impact. SI units everywhere.")
+    parser.add_argument("--version", action="version", version=f"femdem {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+
+    p = sub.add_parser("demo", help="the flagship case with built-in defaults",
+                       description="Run the flagship case with built-in defaults into ./femdem-demo/.")
+    p.add_argument("--out", default="femdem-demo", help="output folder (default ./femdem-demo)")
+    _add_common(p)
+    p.set_defaults(handler=_cmd_demo)
+
+    p = sub.add_parser("study", help="a validation study", description="Run a reproducible validation study.")
+    studies = p.add_subparsers(dest="study", metavar="NAME", parser_class=_Parser, required=True)
+    for name in STUDIES:
+        mod = _load(STUDIES, name)
+        if mod is None:
+            continue
+        sp = studies.add_parser(name, help=mod.DESCRIPTION, description=mod.DESCRIPTION)
+        sp.add_argument("--quick", action="store_true", help="reduced size (seconds), as used by the tests")
+        sp.add_argument("--out", default=None, help=f"output folder (default ./study-{name})")
+        sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a study option")
+        mod.add_arguments(sp)
+        _add_common(sp)
+        sp.set_defaults(handler=_cmd_study, study_module=mod)
+
+    for module_name in COMMAND_MODULES:
+        try:
+            module = importlib.import_module(module_name)
+        except ModuleNotFoundError as exc:  # a command whose module is not built yet does not exist yet
+            if exc.name != module_name:
+                raise
+            continue
+        module.register(sub, _add_common)
+
+    p = sub.add_parser("bench", help="performance benchmarks (one JSON line)", description="Benchmarks.")
+    benches = p.add_subparsers(dest="bench", metavar="NAME", parser_class=_Parser, required=True)
+    for name in BENCHES:
+        mod = _load(BENCHES, name)
+        if mod is None:
+            continue
+        bp = benches.add_parser(name, help=mod.DESCRIPTION, description=mod.DESCRIPTION)
+        mod.add_arguments(bp)
+        _add_common(bp)
+        bp.set_defaults(handler=_cmd_bench, bench_module=mod)
+    return parser
+
+
+def _cmd_study(args) -> int:
+    from femdem.io.output import atomic_output_dir, write_summary
+
+    out = Path(args.out or f"study-{args.study}")
+    options = parse_set(args.set)
+    with atomic_output_dir(out) as tmp:
+        summary = args.study_module.run(tmp, quick=args.quick, options=options, args=args)
+        write_summary(tmp, summary)
+    print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, (dict, list))}, default=float))
+    print(f"results in {out}/ (summary.json)")
+    return 0
+
+
+def _cmd_bench(args) -> int:
+    from femdem.io.output import _jsonable
+
+    result = args.bench_module.run(args)
+    print(json.dumps(_jsonable(result)))
+    return 0
+
+
+def _cmd_demo(args) -> int:
+    from femdem.studies import demo
+
+    return demo.run_demo(Path(args.out))
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "handler", None):
+        parser.print_help()
+        return 0
+    from femdem.progress import set_quiet
+
+    set_quiet(getattr(args, "quiet", False))
+    try:
+        return int(args.handler(args) or 0)
+    except (InputError, SimulationError) as exc:
+        if getattr(args, "debug", False):
+            raise
+        kind = "error" if isinstance(exc, InputError) else "simulation failed"
+        print(f"femdem: {kind}: {exc}", file=sys.stderr)
+        return 2 if isinstance(exc, InputError) else 3
+    except KeyboardInterrupt:
+        print("femdem: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,13 @@
+"""Reproducible validation studies behind ``femdem study NAME``.
+
+Each study module provides
+
+- ``DESCRIPTION`` : one line for ``femdem study --help``;
+- ``add_arguments(parser)`` : its own options (``--quick``, ``--out`` and ``--set`` are added by the CLI);
+- ``run(outdir, *, quick, options, args) -> dict`` : writes its files into `outdir` (a temporary folder that the
+  CLI renames into place when complete) and returns the summary written to ``summary.json``.
+"""
+
+STUDIES = {
+    "uniaxial": "femdem.studies.uniaxial",
+}
