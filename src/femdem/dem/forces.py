@@ -1,0 +1,185 @@
+"""DEM force terms: the Hentz law over links and contacts, then a race-free gather per particle.
+
+`interaction_forces` works on any interaction set (cohesive links, or contacts found during the run, which
+are the same law with zero strength and state BROKEN from the start). It writes, per interaction, the
+force on particle a and the vector ``c = D/(R_a+R_b) n x f_a``; the moments are then ``R_a c`` on a and
+``R_b c`` on b, because the contact point divides the centre line in the ratio of the radii.
+`gather_forces` sums them per particle through a CSR index, so the result does not depend on the thread
+count (restarts and thread changes are bitwise reproducible).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit, prange
+
+from femdem.dem.laws.hentz import BROKEN, INTACT, cohesion_force, normal_force
+
+STATUS_OK = 0
+STATUS_NAN = 1
+
+
+@njit(parallel=True, cache=True)
+def interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
+                       x, v, omega, radius, dt,
+                       state, kappa, slip, fs, normal,
+                       out_force, out_cross, status):
+    """Hentz-law forces for every interaction (see `femdem.dem.laws.hentz`).
+
+    Parameters (inputs)
+    -------------------
+    pairs : (m, 2) int64; d0, kn, ks, fn_max, coh0, weight : (m,) float64
+    tan_i, tan_c, zeta : scalars, tan(phi_i), tan(phi_c), softening ductility
+    slip_ratio : scalar, s_f = slip_ratio * coh0 / ks (slip at which the cohesion is gone)
+    x : (n, 3) positions at t; v, omega : (n, 3) at t - dt/2; radius : (n,); dt : time step
+
+    Updated in place (state): state (m,) int8, kappa, slip (m,), fs (m, 3) shear force on a, normal (m, 3)
+
+    Outputs: out_force (m, 3) force on a (weighted), out_cross (m, 3), status (1,) int64
+    """
+    m = pairs.shape[0]
+    for l in prange(m):
+        a = pairs[l, 0]
+        b = pairs[l, 1]
+        dx0 = x[b, 0] - x[a, 0]
+        dx1 = x[b, 1] - x[a, 1]
+        dx2 = x[b, 2] - x[a, 2]
+        dist = np.sqrt(dx0 * dx0 + dx1 * dx1 + dx2 * dx2)
+        n0 = dx0 / dist
+        n1 = dx1 / dist
+        n2 = dx2 / dist
+        ra = radius[a]
+        rb = radius[b]
+        la = dist * ra / (ra + rb)
+        lb = dist - la
+        # rotate the stored shear force with the contact frame: tilt n_old -> n, then twist about n
+        o0 = normal[l, 0]
+        o1 = normal[l, 1]
+        o2 = normal[l, 2]
+        ax0 = o1 * n2 - o2 * n1
+        ax1 = o2 * n0 - o0 * n2
+        ax2 = o0 * n1 - o1 * n0
+        tw = 0.5 * dt * (n0 * (omega[a, 0] + omega[b, 0]) + n1 * (omega[a, 1] + omega[b, 1])
+                         + n2 * (omega[a, 2] + omega[b, 2]))
+        ax0 += tw * n0
+        ax1 += tw * n1
+        ax2 += tw * n2
+        s0 = fs[l, 0]
+        s1 = fs[l, 1]
+        s2 = fs[l, 2]
+        r0 = s0 - (s1 * ax2 - s2 * ax1)
+        r1 = s1 - (s2 * ax0 - s0 * ax2)
+        r2 = s2 - (s0 * ax1 - s1 * ax0)
+        # relative velocity of b with respect to a at the contact point
+        w0 = (v[b, 0] - lb * (omega[b, 1] * n2 - omega[b, 2] * n1)) - (v[a, 0] + la * (omega[a, 1] * n2 - omega[a, 2] * n1))
+        w1 = (v[b, 1] - lb * (omega[b, 2] * n0 - omega[b, 0] * n2)) - (v[a, 1] + la * (omega[a, 2] * n0 - omega[a, 0] * n2))
+        w2 = (v[b, 2] - lb * (omega[b, 0] * n1 - omega[b, 1] * n0)) - (v[a, 2] + la * (omega[a, 0] * n1 - omega[a, 1] * n0))
+        wn = w0 * n0 + w1 * n1 + w2 * n2
+        r0 += ks[l] * dt * (w0 - wn * n0)
+        r1 += ks[l] * dt * (w1 - wn * n1)
+        r2 += ks[l] * dt * (w2 - wn * n2)
+        rn = r0 * n0 + r1 * n1 + r2 * n2
+        r0 -= rn * n0
+        r1 -= rn * n1
+        r2 -= rn * n2
+        un = dist - d0[l]
+        if state[l] == INTACT:
+            fn, kappa[l], damage, broken = normal_force(un, kn[l], fn_max[l], zeta, kappa[l])
+            slip_f = slip_ratio * coh0[l] / ks[l] if ks[l] > 0.0 else 1.0
+            fs_max = cohesion_force(coh0[l], damage, slip[l], slip_f) + tan_i * max(0.0, -fn)
+            mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+            if mag > fs_max:
+                if ks[l] > 0.0:
+                    slip[l] += (mag - fs_max) / ks[l]
+                scale = fs_max / mag
+                r0 *= scale
+                r1 *= scale
+                r2 *= scale
+            if broken or cohesion_force(coh0[l], damage, slip[l], slip_f) <= 0.0:
+                state[l] = BROKEN
+        else:
+            d_c = min(d0[l], ra + rb)
+            if dist >= d_c:
+                fn = 0.0
+                r0 = 0.0
+                r1 = 0.0
+                r2 = 0.0
+            else:
+                fn = kn[l] * (dist - d_c)
+                fs_max = -tan_c * fn
+                mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+                if mag > fs_max:
+                    scale = fs_max / mag
+                    r0 *= scale
+                    r1 *= scale
+                    r2 *= scale
+        fs[l, 0] = r0
+        fs[l, 1] = r1
+        fs[l, 2] = r2
+        normal[l, 0] = n0
+        normal[l, 1] = n1
+        normal[l, 2] = n2
+        wgt = weight[l]
+        f0 = wgt * (fn * n0 + r0)
+        f1 = wgt * (fn * n1 + r1)
+        f2 = wgt * (fn * n2 + r2)
+        if not (np.isfinite(f0) and np.isfinite(f1) and np.isfinite(f2)):
+            status[0] = STATUS_NAN
+        out_force[l, 0] = f0
+        out_force[l, 1] = f1
+        out_force[l, 2] = f2
+        arm = dist / (ra + rb)
+        out_cross[l, 0] = arm * (n1 * f2 - n2 * f1)
+        out_cross[l, 1] = arm * (n2 * f0 - n0 * f2)
+        out_cross[l, 2] = arm * (n0 * f1 - n1 * f0)
+
+
+@njit(parallel=True, cache=True)
+def gather_forces(start, entry, link_force, link_cross, radius, force, torque):
+    """Add per-interaction forces/moments to particles (force += ..., torque += ...), CSR order."""
+    n = start.shape[0] - 1
+    for p in prange(n):
+        f0 = 0.0
+        f1 = 0.0
+        f2 = 0.0
+        t0 = 0.0
+        t1 = 0.0
+        t2 = 0.0
+        rp = radius[p]
+        for s in range(start[p], start[p + 1]):
+            e = entry[s]
+            l = e >> 1
+            if e & 1 == 0:
+                f0 += link_force[l, 0]
+                f1 += link_force[l, 1]
+                f2 += link_force[l, 2]
+            else:
+                f0 -= link_force[l, 0]
+                f1 -= link_force[l, 1]
+                f2 -= link_force[l, 2]
+            t0 += rp * link_cross[l, 0]
+            t1 += rp * link_cross[l, 1]
+            t2 += rp * link_cross[l, 2]
+        force[p, 0] += f0
+        force[p, 1] += f1
+        force[p, 2] += f2
+        torque[p, 0] += t0
+        torque[p, 1] += t1
+        torque[p, 2] += t2
+
+
+@njit(cache=True)
+def link_elastic_energy(state, kn, ks, d0, pairs, x, fs, weight):
+    """Elastic energy stored in intact links, sum of w (F_n^2/(2 K_n) + |F_s|^2/(2 K_s)) [J] (elastic range)."""
+    e = 0.0
+    for l in range(pairs.shape[0]):
+        if state[l] != INTACT:
+            continue
+        a = pairs[l, 0]
+        b = pairs[l, 1]
+        d = np.sqrt((x[b, 0] - x[a, 0]) ** 2 + (x[b, 1] - x[a, 1]) ** 2 + (x[b, 2] - x[a, 2]) ** 2)
+        un = d - d0[l]
+        e += weight[l] * 0.5 * kn[l] * un * un
+        if ks[l] > 0.0:
+            e += weight[l] * 0.5 * (fs[l, 0] ** 2 + fs[l, 1] ** 2 + fs[l, 2] ** 2) / ks[l]
+    return e

@@ -1,0 +1,163 @@
+"""The explicit DEM step, one line per force term.
+
+    forces at x(t):  external + links (Hentz law) + contacts (compression, friction)
+    advance:         leapfrog (central differences) for translations and rotations
+    contacts:        Verlet list rebuilt when a particle has moved more than the skin allows
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem.dem.contacts import build_contacts, empty_contacts, max_displacement_sq
+from femdem.dem.forces import STATUS_OK, gather_forces, interaction_forces, link_elastic_energy
+from femdem.dem.integrate import leapfrog
+from femdem.dem.model import DEMModel, DEMState, initial_state
+from femdem.errors import InputError, SimulationError
+from femdem.solver.timestep import dem_critical_step, stable_step
+
+
+class DEMSolver:
+    """Explicit dynamics of a DEM model.
+
+    Parameters
+    ----------
+    model : DEMModel
+    dt : time step [s]; default ``dt_safety`` times the critical step bound (`femdem.solver.timestep`)
+    dt_safety : safety factor on the critical step
+    damping : Cundall local damping coefficient d (0 for dynamics; ~0.4 for quasi-static tests)
+    contacts : detect new contacts between unlinked spheres during the run
+    contact_skin : Verlet skin relative to R_a + R_b
+    """
+
+    def __init__(self, model: DEMModel, *, dt: float | None = None, dt_safety: float = 0.8, damping: float = 0.0,
+                 contacts: bool = True, contact_skin: float = 0.1, state: DEMState | None = None):
+        if not 0.0 <= damping < 1.0:
+            raise InputError(f"dem.damping = {damping:g}: must be in [0, 1)")
+        self.model = model
+        self.state = state if state is not None else initial_state(model)
+        self.dt_critical = dem_critical_step(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass)
+        if dt is None:
+            dt = stable_step(self.dt_critical, dt_safety)
+        elif dt > self.dt_critical:
+            raise InputError(f"run.dt = {dt:g} s: must be <= the stable limit {self.dt_critical:.4g} s")
+        self.dt = float(dt)
+        self.damping = float(damping)
+        n, m = model.n_particles, model.n_links
+        self.fixed = np.zeros((n, 3), np.bool_)
+        self.v_fixed = np.zeros((n, 3))
+        self.external_force = np.zeros((n, 3))
+        self.force = np.zeros((n, 3))
+        self.torque = np.zeros((n, 3))
+        self._link_force = np.zeros((m, 3))
+        self._link_cross = np.zeros((m, 3))
+        self._status = np.zeros(1, np.int64)
+        self.detect_contacts = contacts
+        self._link_keys = np.sort(model.link_pairs[:, 0] * n + model.link_pairs[:, 1])
+        self._particle_weight = np.ones(n)
+        self._skin_abs = contact_skin * float(model.particle_radius.min())
+        self.contacts = (self._build_contacts(None) if contacts else
+                         empty_contacts(n, self.state.particle_x, contact_skin))
+
+    # --- force terms -------------------------------------------------------------------------------
+    def _interactions(self, pairs, d0, kn, ks, fn_max, coh0, weight, state, kappa, slip, fs, normal, out_f, out_c):
+        p = self.model.params
+        interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight,
+                           np.tan(p.friction_angle), np.tan(p.contact_friction_angle), p.softening, p.softening,
+                           self.state.particle_x, self.state.particle_v, self.state.particle_omega,
+                           self.model.particle_radius, self.dt, state, kappa, slip, fs, normal, out_f, out_c,
+                           self._status)
+
+    def link_forces(self):
+        m, s = self.model, self.state
+        self._interactions(m.link_pairs, m.link_d0, m.link_kn, m.link_ks, m.link_fn_max, m.link_coh0, m.link_weight,
+                           s.link_state, s.link_kappa, s.link_slip, s.link_fs, s.link_normal,
+                           self._link_force, self._link_cross)
+        gather_forces(m.particle_link_start, m.particle_link_entry, self._link_force, self._link_cross,
+                      m.particle_radius, self.force, self.torque)
+
+    def contact_forces(self):
+        c = self.contacts
+        if c.n == 0:
+            return
+        self._interactions(c.pairs, c.d0, c.kn, c.ks, c.fn_max, c.coh0, c.weight, c.state, c.kappa, c.slip,
+                           c.fs, c.normal, c.force, c.cross)
+        gather_forces(c.start, c.entry, c.force, c.cross, self.model.particle_radius, self.force, self.torque)
+
+    def compute_forces(self):
+        """Total force and moment on every particle at the current positions."""
+        self.force[:] = self.external_force
+        self.torque[:] = 0.0
+        self.link_forces()
+        self.contact_forces()
+        if self._status[0] != STATUS_OK:
+            raise SimulationError(f"DEM: non-finite link force at step {self.state.step} (t = {self.state.time:.6g} s)")
+
+    # --- the step ------------------------------------------------------------------------------------
+    def step(self):
+        """Advance one time step."""
+        self.compute_forces()
+        self.advance()
+        self.update_contacts()
+
+    def advance(self):
+        m, s = self.model, self.state
+        leapfrog(m.particle_mass, m.particle_inertia, self.force, self.torque, self.damping, self.fixed, self.v_fixed,
+                 self.dt, s.particle_x, s.particle_v, s.particle_omega, s.particle_theta)
+        s.time += self.dt
+        s.step += 1
+
+    def update_contacts(self):
+        if self.detect_contacts and max_displacement_sq(self.state.particle_x, self.contacts.x_build) >= self._skin_abs**2:
+            self.contacts = self._build_contacts(self.contacts)
+
+    def _build_contacts(self, old):
+        m = self.model
+        return build_contacts(self.state.particle_x, m.particle_radius, self._particle_weight, self._link_keys,
+                              m.params.young_de, m.params.stiffness_ratio, self._contact_skin_rel(), old)
+
+    def _contact_skin_rel(self):
+        return self._skin_abs / float(self.model.particle_radius.min())
+
+    def run(self, n_steps: int, callback=None, every: int = 1):
+        """`n_steps` steps; ``callback(solver)`` every `every` steps (return True to stop early)."""
+        for k in range(n_steps):
+            self.step()
+            if callback is not None and (k + 1) % every == 0 and callback(self):
+                break
+
+    # --- diagnostics ---------------------------------------------------------------------------------
+    def kinetic_energy(self, v=None, omega=None) -> float:
+        """Translational + rotational kinetic energy [J] of the given (default: current half-step) velocities."""
+        v = self.state.particle_v if v is None else v
+        omega = self.state.particle_omega if omega is None else omega
+        m = self.model
+        return float(0.5 * np.sum(m.particle_mass * np.sum(v * v, axis=1))
+                     + 0.5 * np.sum(m.particle_inertia * np.sum(omega * omega, axis=1)))
+
+    def elastic_energy(self) -> float:
+        """Elastic energy of intact links at the current positions [J]."""
+        m, s = self.model, self.state
+        return float(link_elastic_energy(s.link_state, m.link_kn, m.link_ks, m.link_d0, m.link_pairs,
+                                         s.particle_x, s.link_fs, m.link_weight))
+
+    def link_damage(self) -> np.ndarray:
+        """Per-link damage in [0, 1]: 1 when broken, else the tensile damage 1 - K_d/K_n."""
+        from femdem.dem.laws.hentz import BROKEN
+
+        m, s = self.model, self.state
+        u_el = m.link_fn_max / m.link_kn
+        zeta = m.params.softening
+        kap = s.link_kappa
+        env = np.where(kap <= u_el, m.link_kn * kap,
+                       np.clip(m.link_fn_max * (u_el * (1 + zeta) - kap) / (u_el * zeta), 0.0, None))
+        dmg = np.where(kap > u_el, 1.0 - env / np.maximum(m.link_kn * kap, 1e-300), 0.0)
+        return np.where(s.link_state == BROKEN, 1.0, dmg)
+
+    def particle_damage(self) -> np.ndarray:
+        """Share of each particle's links that are broken."""
+        m = self.model
+        broken = (self.state.link_state != 0).astype(np.float64)
+        count = np.bincount(m.link_pairs.ravel(), minlength=m.n_particles).astype(np.float64)
+        nb = np.bincount(m.link_pairs.ravel(), weights=np.repeat(broken, 2), minlength=m.n_particles)
+        return np.divide(nb, count, out=np.zeros_like(nb), where=count > 0)

@@ -1,0 +1,44 @@
+"""The one place where the stable time step of each region is estimated.
+
+DEM: a guaranteed bound on the largest eigenvalue of M^-1 K for the linearised link network. For a link with
+normal stiffness k_n and shear stiffness k_s between a and b, the mass-normalised 6x6 blocks are bounded by
+``(k_n + 3.5 k_s)/sqrt(m_a m_b)`` (the normal spring moves translations only; a shear spring acts on a
+translation and on a rotation with lever arm R, and R^2/I = 2.5/m for a solid sphere). A block-Gershgorin
+row sum then gives
+
+    lambda_max <= max_a sum_links (k_n + 3.5 k_s) (1/m_a + 1/sqrt(m_a m_b))
+    dt_crit    >= 2 / sqrt(lambda_max)
+
+The returned step is ``safety * 2/sqrt(lambda_max)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def dem_critical_step(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.ndarray,
+                      particle_mass: np.ndarray, link_weight: np.ndarray | None = None) -> float:
+    """Lower bound of the critical central-difference step of the elastic link network [s]."""
+    if len(link_pairs) == 0:
+        return np.inf
+    a, b = link_pairs[:, 0], link_pairs[:, 1]
+    k = link_kn + 3.5 * link_ks
+    if link_weight is not None:
+        k = k * link_weight
+    ma, mb = particle_mass[a], particle_mass[b]
+    cross = k / np.sqrt(ma * mb)
+    row = np.zeros(len(particle_mass))
+    np.add.at(row, a, k / ma + cross)
+    np.add.at(row, b, k / mb + cross)
+    lam = row.max()
+    return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
+
+
+def stable_step(dt_crit: float, safety: float) -> float:
+    """``safety * dt_crit`` with 0 < safety <= 1."""
+    if not 0.0 < safety <= 1.0:
+        from femdem.errors import InputError
+
+        raise InputError(f"run.dt_safety = {safety:g}: must be in (0, 1]")
+    return safety * dt_crit
