@@ -5,4 +5,5 @@ Each module provides ``DESCRIPTION``, ``add_arguments(parser)`` and ``run(args) 
 
 BENCHES = {
     "dem": "femdem.bench.dem",
+    "fem": "femdem.bench.fem",
 }

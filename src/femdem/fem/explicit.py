@@ -74,14 +74,12 @@ def stable_time_step(model: FEModel, safety: float = SAFETY) -> float:
 
 def fe_internal_force(model: FEModel, u: np.ndarray, out: np.ndarray, work: FEWork | None = None) -> np.ndarray:
     """`out` (n_nodes, 3) = alpha-weighted internal force int alpha B^T sigma(u) dOmega [N]; returns `out`."""
-    m = model.material
     if model.kernel == ForceKernel.ASSEMBLED:
         K = model.stiffness
         block_csr_matvec(K.row_ptr, K.col, K.block, u, out)
         return out
     elem_force = work.elem_force if work is not None else np.empty(model.elem_nodes.shape + (3,))
-    elem_forces(u, model.elem_nodes, model.elem_shape, model.shape_grad, model.shape_wdetj, m.lame_lambda,
-                m.shear_modulus, elem_force)
+    elem_forces(u, model.elem_nodes, model.elem_shape, model.shape_ke, elem_force)
     gather_node_forces(model.node_elem_ptr, model.node_elem_slot, elem_force, out)
     return out
 

@@ -138,3 +138,23 @@ def check_elements(mesh, chunk: int = 16384) -> None:
         ids = np.arange(e0, min(e0 + chunk, mesh.n_elems))
         element_gradients(mesh.node_x, np.ascontiguousarray(mesh.elem_nodes[ids]), mesh.elem_type, mesh.source,
                           elem_ids=ids)
+
+
+def shape_stiffness(shape_grad: np.ndarray, shape_wdetj: np.ndarray, lam: float, mu: float,
+                    chunk: int = 4096) -> np.ndarray:
+    """Element stiffness of every shape, (n_shapes, 3 npe, 3 npe) [N/m], dof 3 a + i of local node a::
+
+        K_ab,ik = sum_q wdetj_q [lambda g_a,i g_b,k + mu (g_b,i g_a,k + delta_ik g_a . g_b)]
+
+    (isotropic Hooke's law, sigma = lambda tr(eps) I + 2 mu eps, in f_a = int B_a^T sigma dOmega)."""
+    n_shapes, n_qp, npe, _ = shape_grad.shape
+    out = np.empty((n_shapes, 3 * npe, 3 * npe))
+    eye = np.eye(3)
+    for s0 in range(0, n_shapes, chunk):
+        g = shape_grad[s0:s0 + chunk]
+        w = shape_wdetj[s0:s0 + chunk]
+        K = (lam * np.einsum("sq,sqai,sqbk->saibk", w, g, g, optimize=True)
+             + mu * np.einsum("sq,sqbi,sqak->saibk", w, g, g, optimize=True)
+             + mu * np.einsum("sq,sqaj,sqbj,ik->saibk", w, g, g, eye, optimize=True))
+        out[s0:s0 + chunk] = K.reshape(len(g), 3 * npe, 3 * npe)
+    return out

@@ -2,10 +2,10 @@
 
 Two ways to compute the internal force f = K u, both deterministic and race-free:
 
-* **element kernel** (`elem_forces` then `gather_node_forces`): per element and quadrature point,
-  ``H = sum_a u_a g_a^T`` (displacement gradient), ``sigma = lambda tr(H) I + mu (H + H^T)``,
-  ``f_a += wdetj sigma g_a``; each node then sums its element contributions in a fixed order through the
-  CSR index node -> slot (slot = e * nodes_per_elem + local node)::
+* **element kernel** (`elem_forces` then `gather_node_forces`): ``f_e = K_e u_e`` per element with K_e from a
+  table of element stiffnesses shared by elements of identical shape (`femdem.fem.geometry`), then each node
+  sums its element contributions in a fixed order through the CSR index node -> slot
+  (slot = e * nodes_per_elem + local node)::
 
       node_elem_ptr[n] .. node_elem_ptr[n+1]  ->  node_elem_slot[...] = e * npe + a   (node n is node a of e)
 
@@ -22,51 +22,33 @@ import numpy as np
 from numba import njit, prange
 
 
-@njit(parallel=True, cache=True)
-def elem_forces(u, elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu, elem_force):
-    """`elem_force` (n_elems, npe, 3) = int B^T sigma(u) dOmega of each element [N]."""
+#: floating-point contraction and reassociation let LLVM vectorise the dot products; the order of operations
+#: is fixed at compile time, so results stay bitwise reproducible run to run and for any thread count
+FASTMATH = {"reassoc", "contract"}
+
+
+@njit(parallel=True, fastmath=FASTMATH, cache=True)
+def elem_forces(u, elem_nodes, elem_shape, shape_ke, elem_force):
+    """`elem_force` (n_elems, npe, 3) = K_e u_e of each element [N], K_e = shape_ke[elem_shape[e]]
+    (3 npe x 3 npe, dof 3 a + i of local node a)."""
     n_elems, npe = elem_nodes.shape
-    n_qp = shape_grad.shape[1]
-    for e in prange(n_elems):
-        s = elem_shape[e]
-        for a in range(npe):
-            elem_force[e, a, 0] = 0.0
-            elem_force[e, a, 1] = 0.0
-            elem_force[e, a, 2] = 0.0
-        for q in range(n_qp):
-            h00 = h01 = h02 = h10 = h11 = h12 = h20 = h21 = h22 = 0.0
+    nd = 3 * npe
+    flat = elem_force.reshape(n_elems, nd)
+    n_chunks = min(n_elems, 1024)
+    for c in prange(n_chunks):
+        ue = np.empty(nd)                       # scratch per chunk, not per element
+        for e in range(c * n_elems // n_chunks, (c + 1) * n_elems // n_chunks):
             for a in range(npe):
                 n = elem_nodes[e, a]
-                gx = shape_grad[s, q, a, 0]
-                gy = shape_grad[s, q, a, 1]
-                gz = shape_grad[s, q, a, 2]
-                ux = u[n, 0]
-                uy = u[n, 1]
-                uz = u[n, 2]
-                h00 += ux * gx
-                h01 += ux * gy
-                h02 += ux * gz
-                h10 += uy * gx
-                h11 += uy * gy
-                h12 += uy * gz
-                h20 += uz * gx
-                h21 += uz * gy
-                h22 += uz * gz
-            w = shape_wdetj[s, q]
-            lt = lam * (h00 + h11 + h22)
-            s00 = w * (lt + 2.0 * mu * h00)
-            s11 = w * (lt + 2.0 * mu * h11)
-            s22 = w * (lt + 2.0 * mu * h22)
-            s12 = w * mu * (h12 + h21)
-            s02 = w * mu * (h02 + h20)
-            s01 = w * mu * (h01 + h10)
-            for a in range(npe):
-                gx = shape_grad[s, q, a, 0]
-                gy = shape_grad[s, q, a, 1]
-                gz = shape_grad[s, q, a, 2]
-                elem_force[e, a, 0] += s00 * gx + s01 * gy + s02 * gz
-                elem_force[e, a, 1] += s01 * gx + s11 * gy + s12 * gz
-                elem_force[e, a, 2] += s02 * gx + s12 * gy + s22 * gz
+                ue[3 * a] = u[n, 0]
+                ue[3 * a + 1] = u[n, 1]
+                ue[3 * a + 2] = u[n, 2]
+            s = elem_shape[e]
+            for r in range(nd):
+                acc = 0.0
+                for k in range(nd):
+                    acc += shape_ke[s, r, k] * ue[k]
+                flat[e, r] = acc
 
 
 @njit(parallel=True, cache=True)
@@ -176,12 +158,10 @@ def block_csr_pattern(elem_nodes, node_elem_ptr, node_elem_slot, row_ptr, col_ou
 
 
 @njit(cache=True)
-def assemble_block_csr(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu, row_ptr, col, block):
-    """Add every element stiffness into `block` (n_blocks, 3, 3) of the pattern (`row_ptr`, `col`).
-
-    K_ab,ik = sum_q wdetj [lambda g_a,i g_b,k + mu (delta_ik g_a.g_b + g_b,i g_a,k)]."""
+def assemble_block_csr(elem_nodes, elem_shape, shape_ke, row_ptr, col, block):
+    """`block` (n_blocks, 3, 3) = sum of the element stiffnesses shape_ke[elem_shape[e]] on the pattern
+    (`row_ptr`, `col`)."""
     n_elems, npe = elem_nodes.shape
-    n_qp = shape_grad.shape[1]
     block[:] = 0.0
     for e in range(n_elems):
         s = elem_shape[e]
@@ -197,22 +177,12 @@ def assemble_block_csr(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu,
                         lo = mid + 1
                     else:
                         hi = mid
-                for q in range(n_qp):
-                    w = shape_wdetj[s, q]
-                    gaa = 0.0
+                for i in range(3):
                     for k in range(3):
-                        gaa += shape_grad[s, q, a, k] * shape_grad[s, q, b, k]
-                    for i in range(3):
-                        gai = shape_grad[s, q, a, i]
-                        gbi = shape_grad[s, q, b, i]
-                        for k in range(3):
-                            v = lam * gai * shape_grad[s, q, b, k] + mu * gbi * shape_grad[s, q, a, k]
-                            if i == k:
-                                v += mu * gaa
-                            block[lo, i, k] += w * v
+                        block[lo, i, k] += shape_ke[s, 3 * a + i, 3 * b + k]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, fastmath=FASTMATH, cache=True)
 def block_csr_matvec(row_ptr, col, block, u, out):
     """`out` (n_nodes, 3) = K u with K in block-CSR form."""
     for n in prange(out.shape[0]):

@@ -21,7 +21,7 @@ import numpy as np
 from femdem.errors import InputError, require
 from femdem.fem import bc as bcs
 from femdem.fem.elements import ElementType, shape_values
-from femdem.fem.geometry import element_gradients, share_shapes
+from femdem.fem.geometry import element_gradients, shape_stiffness, share_shapes
 from femdem.fem.kernels import assemble_block_csr, block_csr_pattern, node_elem_index
 from femdem.fem.material import LinearElastic
 from femdem.fem.mesh import Mesh
@@ -30,7 +30,8 @@ from femdem.fem.mesh import Mesh
 class ForceKernel(enum.Enum):
     """How the internal force is computed each step (see `femdem.fem.kernels`)."""
 
-    ELEMENT = "element"        #: per-element quadrature loop + deterministic CSR gather (default, faster)
+    AUTO = "auto"              #: ELEMENT when most elements share a shape (structured meshes), else ASSEMBLED
+    ELEMENT = "element"        #: K_e u_e per element from a table of shared element stiffnesses + CSR gather
     ASSEMBLED = "assembled"    #: block-CSR stiffness assembled once, parallel mat-vec
 
 
@@ -80,6 +81,8 @@ class FEModel:
     shape_grad : (n_shapes, n_qp, npe, 3) float64, dN_a/dx at the quadrature points [1/m]
     shape_wdetj : (n_shapes, n_qp) float64, alpha_q w_q det J_q [m^3]
     node_elem_ptr, node_elem_slot : CSR index node -> (e * npe + local node), int64
+    shape_ke : (n_shapes, 3 npe, 3 npe) float64 or None, element stiffness of each shape [N/m]
+        (present with ForceKernel.ELEMENT)
     elem_dt : (n_elems,) float64, element critical step 2 / omega_max,e (undamped) [s]
     bc_fixed_dofs : (k,) int64, dofs held at zero displacement (fixed and rollers)
     bc_velocity : tuple of VelocityGroup, prescribed velocities
@@ -101,6 +104,7 @@ class FEModel:
     shape_wdetj: np.ndarray
     node_elem_ptr: np.ndarray
     node_elem_slot: np.ndarray
+    shape_ke: np.ndarray | None
     elem_dt: np.ndarray
     bc_fixed_dofs: np.ndarray
     bc_velocity: tuple
@@ -128,6 +132,8 @@ class FEModel:
                   self.shape_wdetj, self.node_elem_ptr, self.node_elem_slot, self.elem_dt, self.bc_fixed_dofs]
         if self.node_alpha is not None:
             arrays.append(self.node_alpha)
+        if self.shape_ke is not None:
+            arrays.append(self.shape_ke)
         if self.stiffness is not None:
             arrays += [self.stiffness.row_ptr, self.stiffness.col, self.stiffness.block]
         return int(sum(a.nbytes for a in arrays))
@@ -154,32 +160,24 @@ class FEState:
         return cls(np.zeros((model.n_nodes, 3)), np.zeros((model.n_nodes, 3)), 0.0)
 
 
-def _element_dt(elem_type, shape_grad, shape_wdetj, shape_mass, lam, mu, rho) -> np.ndarray:
+def _element_dt(shape_ke, shape_mass, rho) -> np.ndarray:
     """2 / omega_max of each shape from its own stiffness and lumped mass (an upper bound of the global
-    omega_max by the element eigenvalue theorem, so the step it gives is safe)."""
-    n_shapes, n_qp, npe, _ = shape_grad.shape
-    out = np.empty(n_shapes)
-    chunk = 4096
-    eye = np.eye(3)
-    for s0 in range(0, n_shapes, chunk):
-        g = shape_grad[s0:s0 + chunk]
-        w = shape_wdetj[s0:s0 + chunk]
-        # K_ab,ik = sum_q w [lam g_ai g_bk + mu (g_bi g_ak + delta_ik g_a.g_b)]
-        K = (lam * np.einsum("sq,sqai,sqbk->saibk", w, g, g, optimize=True)
-             + mu * np.einsum("sq,sqbi,sqak->saibk", w, g, g, optimize=True)
-             + mu * np.einsum("sq,sqaj,sqbj,ik->saibk", w, g, g, eye, optimize=True))
-        K = K.reshape(len(g), 3 * npe, 3 * npe)
-        m = np.repeat(shape_mass[s0:s0 + chunk] * rho, 3, axis=1)
-        live = (m > 0).all(axis=1)
-        scale = np.where(m > 0, 1.0 / np.sqrt(np.where(m > 0, m, 1.0)), 0.0)
-        A = K * scale[:, :, None] * scale[:, None, :]
+    omega_max by the element eigenvalue theorem, so the step it gives is safe); inf for a shape without
+    stiffness or with a massless node."""
+    m = np.repeat(shape_mass * rho, 3, axis=1)
+    live = (m > 0).all(axis=1)
+    scale = 1.0 / np.sqrt(np.where(m > 0, m, 1.0))
+    out = np.empty(len(shape_ke))
+    for s0 in range(0, len(shape_ke), 4096):
+        sl = slice(s0, s0 + 4096)
+        A = shape_ke[sl] * scale[sl, :, None] * scale[sl, None, :]
         om2 = np.linalg.eigvalsh(A)[:, -1]
-        out[s0:s0 + chunk] = np.where(live & (om2 > 0), 2.0 / np.sqrt(np.maximum(om2, 1e-300)), np.inf)
+        out[sl] = np.where(live[sl] & (om2 > 0), 2.0 / np.sqrt(np.maximum(om2, 1e-300)), np.inf)
     return out
 
 
 def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(), velocities=(), forces=(),
-                pressures=(), damping: Damping | None = None, kernel: ForceKernel = ForceKernel.ELEMENT,
+                pressures=(), damping: Damping | None = None, kernel: ForceKernel = ForceKernel.AUTO,
                 share: bool = True) -> FEModel:
     """Build an `FEModel`.
 
@@ -192,6 +190,7 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
     fixed, velocities, forces, pressures : sequences of `femdem.fem.bc` specifications
     damping : Damping or None
     kernel : ForceKernel
+        AUTO picks ELEMENT when there are at most half as many distinct shapes as elements.
     share : bool
         Let elements of identical shape share one gradient table (exact to 1e-12 of the mesh extent).
 
@@ -248,8 +247,10 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
     counts = np.bincount(elem_shape, minlength=len(shape_wdetj))
     shape_mass /= np.maximum(counts, 1)[:, None]
     lam, mu = material.lame_lambda, material.shear_modulus
-    shape_dt = _element_dt(et, shape_grad, shape_wdetj, shape_mass, lam, mu, material.density)
-    elem_dt = np.ascontiguousarray(shape_dt[elem_shape])
+    shape_ke = shape_stiffness(shape_grad, shape_wdetj, lam, mu)
+    elem_dt = np.ascontiguousarray(_element_dt(shape_ke, shape_mass, material.density)[elem_shape])
+    if kernel == ForceKernel.AUTO:
+        kernel = ForceKernel.ELEMENT if 2 * len(shape_ke) <= n_elems else ForceKernel.ASSEMBLED
 
     ptr = np.empty(n_nodes + 1, dtype=np.int64)
     slot = np.empty(n_elems * npe, dtype=np.int64)
@@ -258,18 +259,19 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
 
     stiffness = None
     if kernel == ForceKernel.ASSEMBLED:
-        stiffness = assemble_stiffness(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu, ptr, slot)
+        stiffness = assemble_stiffness(elem_nodes, elem_shape, shape_ke, ptr, slot)
+        shape_ke = None
     return FEModel(node_x=node_x, elem_nodes=elem_nodes, elem_type=et, material=material,
                    node_mass=np.ascontiguousarray(node_mass), node_alpha=node_alpha,
                    elem_shape=np.ascontiguousarray(elem_shape), shape_grad=np.ascontiguousarray(shape_grad),
                    shape_wdetj=np.ascontiguousarray(shape_wdetj), node_elem_ptr=ptr, node_elem_slot=slot,
-                   elem_dt=elem_dt, bc_fixed_dofs=fixed_dofs, bc_velocity=vel_groups, loads=load_groups,
+                   shape_ke=shape_ke, elem_dt=elem_dt, bc_fixed_dofs=fixed_dofs, bc_velocity=vel_groups,
+                   loads=load_groups,
                    damping=damping, kernel=kernel, stiffness=stiffness, source=mesh.source)
 
 
-def assemble_stiffness(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu, node_elem_ptr,
-                       node_elem_slot) -> BlockCSR:
-    """Assemble K (alpha-weighted through `shape_wdetj`) in block-CSR form."""
+def assemble_stiffness(elem_nodes, elem_shape, shape_ke, node_elem_ptr, node_elem_slot) -> BlockCSR:
+    """Assemble K (alpha-weighted when the shape stiffnesses are) in block-CSR form."""
     n_nodes = len(node_elem_ptr) - 1
     row_ptr = np.zeros(n_nodes + 1, dtype=np.int64)
     block_csr_pattern(elem_nodes, node_elem_ptr, node_elem_slot, row_ptr, np.zeros(0, dtype=np.int64), True)
@@ -277,14 +279,14 @@ def assemble_stiffness(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu,
     col = np.empty(row_ptr[-1], dtype=np.int64)
     block_csr_pattern(elem_nodes, node_elem_ptr, node_elem_slot, row_ptr, col, False)
     block = np.empty((len(col), 3, 3))
-    assemble_block_csr(elem_nodes, elem_shape, shape_grad, shape_wdetj, lam, mu, row_ptr, col, block)
+    assemble_block_csr(elem_nodes, elem_shape, shape_ke, row_ptr, col, block)
     return BlockCSR(row_ptr, col, block)
 
 
 def stiffness_matrix(model: FEModel):
     """K of `model` as a scipy sparse matrix (3 n_nodes square, dof = 3 node + component) [N/m]."""
-    K = model.stiffness or assemble_stiffness(model.elem_nodes, model.elem_shape, model.shape_grad,
-                                              model.shape_wdetj, model.material.lame_lambda,
-                                              model.material.shear_modulus, model.node_elem_ptr,
-                                              model.node_elem_slot)
+    K = model.stiffness
+    if K is None:
+        K = assemble_stiffness(model.elem_nodes, model.elem_shape, model.shape_ke, model.node_elem_ptr,
+                               model.node_elem_slot)
     return K.to_scipy()

@@ -10,4 +10,5 @@ Each study module provides
 
 STUDIES = {
     "uniaxial": "femdem.studies.uniaxial",
+    "fe-wave": "femdem.studies.fe_wave",
 }
