@@ -20,24 +20,27 @@ STATUS_NAN = 1
 
 
 @njit(parallel=True, cache=True)
-def interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
+def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
                        x, v, omega, radius, dt,
-                       state, kappa, slip, fs, normal,
+                       state, kappa, slip, fs, normal, mr,
                        out_force, out_cross, status):
     """Hentz-law forces for every interaction (see `femdem.dem.laws.hentz`).
 
     Parameters (inputs)
     -------------------
     pairs : (m, 2) int64; d0, kn, ks, fn_max, coh0, weight : (m,) float64
+    kr : (m,) rolling/twisting stiffness of the optional moment transfer [N m/rad], or an empty array when off
     tan_i, tan_c, zeta : scalars, tan(phi_i), tan(phi_c), softening ductility
     slip_ratio : scalar, s_f = slip_ratio * coh0 / ks (slip at which the cohesion is gone)
     x : (n, 3) positions at t; v, omega : (n, 3) at t - dt/2; radius : (n,); dt : time step
 
-    Updated in place (state): state (m,) int8, kappa, slip (m,), fs (m, 3) shear force on a, normal (m, 3)
+    Updated in place (state): state (m,) int8, kappa, slip (m,), fs (m, 3) shear force on a, normal (m, 3),
+    mr (m, 3) transferred moment on a (intact links only; empty when the moment transfer is off)
 
     Outputs: out_force (m, 3) force on a (weighted), out_cross (m, 3), status (1,) int64
     """
     m = pairs.shape[0]
+    rolling = kr.shape[0] > 0
     for l in prange(m):
         a = pairs[l, 0]
         b = pairs[l, 1]
@@ -113,6 +116,19 @@ def interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight, tan_i, tan_c, ze
                     r0 *= scale
                     r1 *= scale
                     r2 *= scale
+        if rolling:
+            # elastic moment transfer (rolling and twisting resistance) on intact links, rotated like F_s
+            if state[l] == INTACT:
+                q0 = mr[l, 0]
+                q1 = mr[l, 1]
+                q2 = mr[l, 2]
+                mr[l, 0] = q0 - (q1 * ax2 - q2 * ax1) + kr[l] * dt * (omega[b, 0] - omega[a, 0])
+                mr[l, 1] = q1 - (q2 * ax0 - q0 * ax2) + kr[l] * dt * (omega[b, 1] - omega[a, 1])
+                mr[l, 2] = q2 - (q0 * ax1 - q1 * ax0) + kr[l] * dt * (omega[b, 2] - omega[a, 2])
+            else:
+                mr[l, 0] = 0.0
+                mr[l, 1] = 0.0
+                mr[l, 2] = 0.0
         fs[l, 0] = r0
         fs[l, 1] = r1
         fs[l, 2] = r2
@@ -135,9 +151,13 @@ def interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight, tan_i, tan_c, ze
 
 
 @njit(parallel=True, cache=True)
-def gather_forces(start, entry, link_force, link_cross, radius, force, torque):
-    """Add per-interaction forces/moments to particles (force += ..., torque += ...), CSR order."""
+def gather_forces(start, entry, link_force, link_cross, link_moment, link_weight, radius, force, torque):
+    """Add per-interaction forces/moments to particles (force += ..., torque += ...), CSR order.
+
+    link_moment : (m, 3) transferred moment on a (b gets the opposite), weighted by link_weight; empty when off
+    """
     n = start.shape[0] - 1
+    rolling = link_moment.shape[0] > 0
     for p in prange(n):
         f0 = 0.0
         f1 = 0.0
@@ -160,6 +180,11 @@ def gather_forces(start, entry, link_force, link_cross, radius, force, torque):
             t0 += rp * link_cross[l, 0]
             t1 += rp * link_cross[l, 1]
             t2 += rp * link_cross[l, 2]
+            if rolling:
+                w = link_weight[l] if e & 1 == 0 else -link_weight[l]
+                t0 += w * link_moment[l, 0]
+                t1 += w * link_moment[l, 1]
+                t2 += w * link_moment[l, 2]
         force[p, 0] += f0
         force[p, 1] += f1
         force[p, 2] += f2
@@ -169,8 +194,8 @@ def gather_forces(start, entry, link_force, link_cross, radius, force, torque):
 
 
 @njit(cache=True)
-def link_elastic_energy(state, kn, ks, d0, pairs, x, fs, weight):
-    """Elastic energy stored in intact links, sum of w (F_n^2/(2 K_n) + |F_s|^2/(2 K_s)) [J] (elastic range)."""
+def link_elastic_energy(state, kn, ks, kr, d0, pairs, x, fs, mr, weight):
+    """Elastic energy stored in intact links, sum of w (F_n^2/(2 K_n) + |F_s|^2/(2 K_s) + |M|^2/(2 K_r)) [J]."""
     e = 0.0
     for l in range(pairs.shape[0]):
         if state[l] != INTACT:
@@ -182,4 +207,6 @@ def link_elastic_energy(state, kn, ks, d0, pairs, x, fs, weight):
         e += weight[l] * 0.5 * kn[l] * un * un
         if ks[l] > 0.0:
             e += weight[l] * 0.5 * (fs[l, 0] ** 2 + fs[l, 1] ** 2 + fs[l, 2] ** 2) / ks[l]
+        if kr.shape[0] > 0 and kr[l] > 0.0:
+            e += weight[l] * 0.5 * (mr[l, 0] ** 2 + mr[l, 1] ** 2 + mr[l, 2] ** 2) / kr[l]
     return e

@@ -34,6 +34,7 @@ class DEMModel:
     link_pairs : (m, 2) int64, a < b
     link_d0 : (m,) initial centre distance D_init [m]
     link_kn, link_ks : (m,) normal and shear stiffness [N/m]
+    link_kr : (m,) moment-transfer stiffness [N m/rad], or an empty array when the moment transfer is off
     link_fn_max : (m,) tensile force limit t S_int [N]
     link_coh0 : (m,) cohesion force C_0 S_int [N]
     link_weight : (m,) energy weight (1 - alpha at the link mid-point; 1 outside a bridging domain)
@@ -50,6 +51,7 @@ class DEMModel:
     link_d0: np.ndarray
     link_kn: np.ndarray
     link_ks: np.ndarray
+    link_kr: np.ndarray
     link_fn_max: np.ndarray
     link_coh0: np.ndarray
     link_weight: np.ndarray
@@ -88,6 +90,7 @@ class DEMState:
     link_slip : (m,) accumulated plastic shear slip [m]
     link_fs : (m, 3) shear force on particle a [N]
     link_normal : (m, 3) unit normal a -> b of the last step
+    link_mr : (m, 3) transferred moment on a [N m] (empty when the moment transfer is off)
     time : simulated time t [s]
     step : number of steps done
     """
@@ -101,6 +104,7 @@ class DEMState:
     link_slip: np.ndarray
     link_fs: np.ndarray
     link_normal: np.ndarray
+    link_mr: np.ndarray
     time: float = 0.0
     step: int = 0
 
@@ -142,9 +146,10 @@ def build_model(particle_x: np.ndarray, particle_radius: np.ndarray, params: Hen
         mass = mass * particle_weight
     inertia = 0.4 * mass * r**2
     start, entry = link_csr(pairs, x.shape[0])
+    kr = rolling_stiffness(params, kn, r, pairs)
     return DEMModel(
         particle_x0=x.copy(), particle_radius=r.copy(), particle_mass=mass, particle_inertia=inertia,
-        link_pairs=pairs, link_d0=d0, link_kn=kn, link_ks=ks,
+        link_pairs=pairs, link_d0=d0, link_kn=kn, link_ks=ks, link_kr=kr,
         link_fn_max=params.tensile_strength * area, link_coh0=params.cohesion * area,
         link_weight=np.ones(len(d0)) if link_weight is None else np.ascontiguousarray(link_weight, dtype=np.float64),
         particle_link_start=start, particle_link_entry=entry, params=params, density=float(density),
@@ -159,8 +164,16 @@ def with_params(model: DEMModel, params: HentzParams) -> DEMModel:
     pairs = model.link_pairs
     area = math.pi * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]]) ** 2
     kn = params.young_de * area / model.link_d0
-    return replace(model, link_kn=kn, link_ks=params.stiffness_ratio * kn,
+    kr = rolling_stiffness(params, kn, r, pairs)
+    return replace(model, link_kn=kn, link_ks=params.stiffness_ratio * kn, link_kr=kr,
                    link_fn_max=params.tensile_strength * area, link_coh0=params.cohesion * area, params=params)
+
+
+def rolling_stiffness(params: HentzParams, kn: np.ndarray, r: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    """K_r = beta_r K_n R_a R_b per link, or an empty array when beta_r = 0 (moment transfer off)."""
+    if params.rolling_stiffness <= 0.0:
+        return np.zeros(0)
+    return params.rolling_stiffness * kn * r[pairs[:, 0]] * r[pairs[:, 1]]
 
 
 def initial_state(model: DEMModel) -> DEMState:
@@ -174,4 +187,5 @@ def initial_state(model: DEMModel) -> DEMState:
         particle_x=x, particle_v=np.zeros((n, 3)), particle_omega=np.zeros((n, 3)), particle_theta=np.zeros((n, 3)),
         link_state=np.full(m, INTACT, np.int8), link_kappa=np.zeros(m), link_slip=np.zeros(m),
         link_fs=np.zeros((m, 3)), link_normal=np.ascontiguousarray(normal),
+        link_mr=np.zeros((len(model.link_kr), 3)),
     )

@@ -17,6 +17,10 @@ from femdem.errors import InputError, SimulationError
 from femdem.solver.timestep import dem_critical_step, stable_step
 
 
+_NONE = np.zeros(0)          # contacts carry no moment transfer
+_NONE3 = np.zeros((0, 3))
+
+
 class DEMSolver:
     """Explicit dynamics of a DEM model.
 
@@ -36,7 +40,8 @@ class DEMSolver:
             raise InputError(f"dem.damping = {damping:g}: must be in [0, 1)")
         self.model = model
         self.state = state if state is not None else initial_state(model)
-        self.dt_critical = dem_critical_step(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass)
+        self.dt_critical = dem_critical_step(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass,
+                                             link_kr=model.link_kr, particle_inertia=model.particle_inertia)
         if dt is None:
             dt = stable_step(self.dt_critical, dt_safety)
         elif dt > self.dt_critical:
@@ -60,29 +65,31 @@ class DEMSolver:
                          empty_contacts(n, self.state.particle_x, contact_skin))
 
     # --- force terms -------------------------------------------------------------------------------
-    def _interactions(self, pairs, d0, kn, ks, fn_max, coh0, weight, state, kappa, slip, fs, normal, out_f, out_c):
+    def _interactions(self, pairs, d0, kn, ks, kr, fn_max, coh0, weight, state, kappa, slip, fs, normal, mr,
+                      out_f, out_c):
         p = self.model.params
-        interaction_forces(pairs, d0, kn, ks, fn_max, coh0, weight,
+        interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight,
                            np.tan(p.friction_angle), np.tan(p.contact_friction_angle), p.softening, p.softening,
                            self.state.particle_x, self.state.particle_v, self.state.particle_omega,
-                           self.model.particle_radius, self.dt, state, kappa, slip, fs, normal, out_f, out_c,
+                           self.model.particle_radius, self.dt, state, kappa, slip, fs, normal, mr, out_f, out_c,
                            self._status)
 
     def link_forces(self):
         m, s = self.model, self.state
-        self._interactions(m.link_pairs, m.link_d0, m.link_kn, m.link_ks, m.link_fn_max, m.link_coh0, m.link_weight,
-                           s.link_state, s.link_kappa, s.link_slip, s.link_fs, s.link_normal,
+        self._interactions(m.link_pairs, m.link_d0, m.link_kn, m.link_ks, m.link_kr, m.link_fn_max, m.link_coh0,
+                           m.link_weight, s.link_state, s.link_kappa, s.link_slip, s.link_fs, s.link_normal, s.link_mr,
                            self._link_force, self._link_cross)
-        gather_forces(m.particle_link_start, m.particle_link_entry, self._link_force, self._link_cross,
-                      m.particle_radius, self.force, self.torque)
+        gather_forces(m.particle_link_start, m.particle_link_entry, self._link_force, self._link_cross, s.link_mr,
+                      m.link_weight, m.particle_radius, self.force, self.torque)
 
     def contact_forces(self):
         c = self.contacts
         if c.n == 0:
             return
-        self._interactions(c.pairs, c.d0, c.kn, c.ks, c.fn_max, c.coh0, c.weight, c.state, c.kappa, c.slip,
-                           c.fs, c.normal, c.force, c.cross)
-        gather_forces(c.start, c.entry, c.force, c.cross, self.model.particle_radius, self.force, self.torque)
+        self._interactions(c.pairs, c.d0, c.kn, c.ks, _NONE, c.fn_max, c.coh0, c.weight, c.state, c.kappa, c.slip,
+                           c.fs, c.normal, _NONE3, c.force, c.cross)
+        gather_forces(c.start, c.entry, c.force, c.cross, _NONE3, c.weight, self.model.particle_radius, self.force,
+                      self.torque)
 
     def compute_forces(self):
         """Total force and moment on every particle at the current positions."""
@@ -138,8 +145,8 @@ class DEMSolver:
     def elastic_energy(self) -> float:
         """Elastic energy of intact links at the current positions [J]."""
         m, s = self.model, self.state
-        return float(link_elastic_energy(s.link_state, m.link_kn, m.link_ks, m.link_d0, m.link_pairs,
-                                         s.particle_x, s.link_fs, m.link_weight))
+        return float(link_elastic_energy(s.link_state, m.link_kn, m.link_ks, m.link_kr, m.link_d0, m.link_pairs,
+                                         s.particle_x, s.link_fs, s.link_mr, m.link_weight))
 
     def link_damage(self) -> np.ndarray:
         """Per-link damage in [0, 1]: 1 when broken, else the tensile damage 1 - K_d/K_n."""

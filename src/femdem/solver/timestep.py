@@ -9,6 +9,7 @@ row sum then gives
     lambda_max <= max_a sum_links (k_n + 3.5 k_s) (1/m_a + 1/sqrt(m_a m_b))
     dt_crit    >= 2 / sqrt(lambda_max)
 
+An optional moment-transfer spring K_r between the rotations adds ``K_r (1/I_a + 1/sqrt(I_a I_b))``.
 The returned step is ``safety * 2/sqrt(lambda_max)``.
 """
 
@@ -18,7 +19,8 @@ import numpy as np
 
 
 def dem_critical_step(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.ndarray,
-                      particle_mass: np.ndarray, link_weight: np.ndarray | None = None) -> float:
+                      particle_mass: np.ndarray, link_weight: np.ndarray | None = None,
+                      link_kr: np.ndarray | None = None, particle_inertia: np.ndarray | None = None) -> float:
     """Lower bound of the critical central-difference step of the elastic link network [s]."""
     if len(link_pairs) == 0:
         return np.inf
@@ -31,6 +33,12 @@ def dem_critical_step(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.n
     row = np.zeros(len(particle_mass))
     np.add.at(row, a, k / ma + cross)
     np.add.at(row, b, k / mb + cross)
+    if link_kr is not None and len(link_kr):
+        kr = link_kr if link_weight is None else link_kr * link_weight
+        ia, ib = particle_inertia[a], particle_inertia[b]
+        cross_r = kr / np.sqrt(ia * ib)
+        np.add.at(row, a, kr / ia + cross_r)
+        np.add.at(row, b, kr / ib + cross_r)
     lam = row.max()
     return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
 

@@ -32,6 +32,11 @@ Shear (incremental, the stored force is rotated with the contact frame each step
              C = C_0 (1 - D_n)(1 - s_p / s_f)   cohesion softened by tensile damage and plastic slip
     broken:  F_n = min(0, K_n (D - D_c)),  D_c = min(D_init, R_a + R_b);  |F_s| <= tan(phi_c) <-F_n>
 
+Optional moment transfer (after the 3SR moment-transfer law, Omar & Daudeville; physics-notes §1.2): an intact
+link also carries a moment M on a (-M on b), incremented by K_r dt (omega_b - omega_a) and rotated with the
+frame, K_r = beta_r K_n R_a R_b; it is elastic and lost when the link breaks. Free rotations (beta_r = 0) cap the
+ratio f_c/f_t of the specimen near 7 with gamma = 1.5 (docs/calibration.md); the moment transfer raises it.
+
 Cohesion softening rule (our choice, documented in ``docs/dem-law.md``): past the Mohr-Coulomb limit the
 shear force returns radially and the plastic slip s_p accumulates; the cohesion falls linearly to zero at
 s_f = zeta C_0 S_int / K_s, i.e. with the same ductility zeta as in tension, so the shear branch dissipates
@@ -75,6 +80,9 @@ class HentzParams:
         zeta, softening ductility [-]: rupture at (1 + zeta) times the elastic limit.
     gamma : float
         Interaction range [-], >= 1: a link joins a and b at t = 0 when gamma (R_a + R_b) >= D_ab.
+    rolling_stiffness : float
+        beta_r [-] of the optional moment transfer (rolling and twisting resistance) of intact links,
+        K_r = beta_r K_n R_a R_b [N m/rad]; 0 (default) leaves the rotations free as in Hentz 2004.
     """
 
     young_de: float
@@ -84,7 +92,8 @@ class HentzParams:
     friction_angle: float = math.radians(30.0)
     contact_friction_angle: float = math.radians(30.0)
     softening: float = 5.0
-    gamma: float = 1.25
+    gamma: float = 1.5
+    rolling_stiffness: float = 0.0
 
     def __post_init__(self):
         checks = [
@@ -96,6 +105,7 @@ class HentzParams:
             ("contact_friction_angle", 0 <= self.contact_friction_angle < math.pi / 2, "must be in [0, pi/2) rad"),
             ("softening", self.softening > 0, "must be > 0"),
             ("gamma", self.gamma >= 1.0, "must be >= 1"),
+            ("rolling_stiffness", self.rolling_stiffness >= 0.0, "must be >= 0"),
         ]
         for name, ok, rule in checks:
             value = getattr(self, name)

@@ -1,0 +1,126 @@
+"""Identification of the DEM micro parameters from macroscopic E, nu, f_t, f_c by simulated tests.
+
+Order (Hentz 2004; Šmilauer's CPM procedure, physics-notes §1.5):
+
+1. **Elastic.** nu depends on alpha = K_s/K_n alone and E is proportional to E_DE at fixed alpha (and packing,
+   gamma). Each trial is one linear static solve of the link network (`virtual_tests.elastic_static`); alpha is
+   found by Brent's method on nu(alpha) - nu*, then E_DE = E* E_DE,trial / E(alpha).
+2. **Strengths.** With phi_i, phi_c and zeta fixed, f_t = t a(q) and f_c = t b(q) with q = C_0/t: the ratio
+   f_c/f_t depends on q alone and both strengths scale with t. A secant iteration on log q matches f_c/f_t;
+   each iterate rescales t to match f_t. Each trial is one quasi-static tension and one compression test
+   (`virtual_tests.uniaxial_test`) with the same protocol as ``femdem study uniaxial``.
+3. **Check.** The final parameters are run once more; the achieved values are returned beside the targets.
+
+If a target ratio f_c/f_t is beyond what the law reaches on this packing (b/a saturates when C_0 no longer
+limits the links), the calibration says so, with the largest ratio found, instead of returning parameters that
+miss the target.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+
+import numpy as np
+from scipy.optimize import brentq
+
+from femdem.dem.laws.hentz import HentzParams
+from femdem.dem.model import DEMModel, build_model, de_density, with_params
+from femdem.errors import InputError
+from femdem.materials.concrete import Concrete
+from femdem.materials.virtual_tests import Specimen, elastic_static, uniaxial_test
+
+TENSION_RATE = 0.1       # [1/s] default quasi-static strain rates of the uniaxial protocol
+COMPRESSION_RATE = 1.0
+
+
+@dataclass
+class CalibrationResult:
+    params: HentzParams
+    targets: Concrete
+    achieved: dict
+    history: list
+
+    def table(self) -> list[tuple[str, float, float, float]]:
+        """(name, target, achieved, relative error) rows."""
+        t = self.targets
+        rows = [("young_modulus", t.young), ("poisson_ratio", t.poisson), ("tensile_strength", t.tensile_strength),
+                ("compressive_strength", t.compressive_strength)]
+        return [(k, v, self.achieved[k], self.achieved[k] / v - 1.0) for k, v in rows]
+
+
+def calibrate_elastic(model: DEMModel, spec: Specimen, young: float, poisson: float,
+                      log=print) -> tuple[float, float]:
+    """(E_DE, alpha) giving the target E and nu on this packing (static solves)."""
+    p0 = model.params
+    cache = {}
+
+    def nu_of(alpha):
+        if alpha not in cache:
+            m = with_params(model, replace(p0, stiffness_ratio=alpha))
+            cache[alpha] = elastic_static(m, spec)
+        return cache[alpha][1]
+
+    lo, hi = 0.0, 1.0
+    nu_lo, nu_hi = nu_of(lo), nu_of(hi)
+    if not nu_hi <= poisson <= nu_lo:
+        raise InputError(f"--poisson = {poisson:g}: this packing and gamma give nu in [{nu_hi:.3f}, {nu_lo:.3f}] "
+                         f"for alpha = K_s/K_n in [0, 1]")
+    alpha = brentq(lambda a: nu_of(a) - poisson, lo, hi, xtol=1e-4, rtol=1e-6)
+    young_trial, _ = cache[alpha] if alpha in cache else elastic_static(
+        with_params(model, replace(p0, stiffness_ratio=alpha)), spec)
+    young_de = p0.young_de * young / young_trial
+    log(f"elastic: alpha = {alpha:.4f}, E_DE = {young_de:.4g} Pa ({len(cache)} static solves)")
+    return young_de, alpha
+
+
+def run_pair(model: DEMModel, spec: Specimen, *, tension_rate=TENSION_RATE, compression_rate=COMPRESSION_RATE,
+             stop_drop: float = 0.8, progress=None):
+    """One tension and one compression test; returns (tension result, compression result)."""
+    ten = uniaxial_test(model, spec, "tension", strain_rate=tension_rate, stop_drop=stop_drop, progress=progress)
+    com = uniaxial_test(model, spec, "compression", strain_rate=compression_rate, stop_drop=stop_drop,
+                        progress=progress)
+    return ten, com
+
+
+def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float = 0.02, max_iter: int = 8,
+              log=print, progress=None) -> CalibrationResult:
+    """Identify E_DE, alpha, t and C_0 on `model`'s packing (phi_i, phi_c, zeta, gamma kept from model.params)."""
+    young_de, alpha = calibrate_elastic(model, spec, targets.young, targets.poisson, log=log)
+    p = replace(model.params, young_de=young_de, stiffness_ratio=alpha)
+    ratio_target = targets.compressive_strength / targets.tensile_strength
+    # start from strengths proportional to the targets; q = C0/t starts at the target ratio
+    q = ratio_target / 4.0
+    t = 0.7 * targets.tensile_strength
+    history = []
+    best_ratio = 0.0
+    for it in range(max_iter):
+        p = replace(p, tensile_strength=t, cohesion=q * t)
+        ten, com = run_pair(with_params(model, p), spec, progress=progress)
+        ratio = com.strength / ten.strength
+        best_ratio = max(best_ratio, ratio)
+        history.append({"iteration": it, "t": t, "q": q, "f_t": ten.strength, "f_c": com.strength, "ratio": ratio})
+        log(f"strength iteration {it}: t = {t:.4g} Pa, C0/t = {q:.4g} -> f_t = {ten.strength:.4g} Pa, "
+            f"f_c = {com.strength:.4g} Pa, f_c/f_t = {ratio:.3f} (target {ratio_target:.3f})")
+        err_t = ten.strength / targets.tensile_strength - 1.0
+        err_c = com.strength / targets.compressive_strength - 1.0
+        if abs(err_t) < tol and abs(err_c) < tol:
+            break
+        # f_t scales with t at fixed q
+        t_new = t * targets.tensile_strength / ten.strength
+        if len(history) >= 2 and abs(math.log(history[-1]["ratio"]) - math.log(history[-2]["ratio"])) > 1e-3:
+            h1, h0 = history[-1], history[-2]
+            slope = (math.log(h1["ratio"]) - math.log(h0["ratio"])) / (math.log(h1["q"]) - math.log(h0["q"]))
+            slope = max(slope, 0.05)
+        else:
+            slope = 0.7   # d ln(f_c/f_t) / d ln(C0/t) measured on the default specimen with beta_r = 0.2
+        q_new = q * math.exp(math.log(ratio_target / ratio) / slope)
+        q_new = min(max(q_new, q / 8.0), q * 8.0)
+        if q_new > 1e4:
+            raise InputError(f"--compressive-strength = {targets.compressive_strength:g}: f_c/f_t = {ratio_target:.2f} "
+                             f"is beyond this law on this packing (largest ratio reached {best_ratio:.2f}, with "
+                             f"C0/t = {q:.3g}); raise the friction angle or use rolling resistance")
+        t, q = t_new, q_new
+    achieved = {"young_modulus": com.young_modulus, "poisson_ratio": com.poisson_ratio,
+                "tensile_strength": ten.strength, "compressive_strength": com.strength}
+    return CalibrationResult(params=p, targets=targets, achieved=achieved, history=history)

@@ -1,0 +1,77 @@
+"""``femdem calibrate``: identify the DEM micro parameters and write PARAMS.toml."""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from pathlib import Path
+
+
+def register(sub, add_common):
+    p = sub.add_parser("calibrate", help="identify DEM micro parameters from macroscopic E, nu, f_t, f_c",
+                       description="Identify E_DE, alpha = K_s/K_n, t and C_0 by simulated uniaxial tests on a "
+                       "packing (elastic first, then strengths); print target vs achieved; write PARAMS.toml. "
+                       "SI units (Pa).")
+    p.add_argument("--young", type=float, required=True, metavar="E", help="Young's modulus [Pa]")
+    p.add_argument("--poisson", type=float, required=True, metavar="NU", help="Poisson's ratio [-]")
+    p.add_argument("--tensile-strength", type=float, required=True, metavar="FT", help="f_t [Pa]")
+    p.add_argument("--compressive-strength", type=float, required=True, metavar="FC", help="f_c [Pa], positive")
+    p.add_argument("--density", type=float, default=2400.0, help="concrete density [kg/m^3] (default 2400)")
+    p.add_argument("--pack", default=None, help="specimen packing file, axis z (default: the uniaxial study's)")
+    p.add_argument("--gamma", type=float, default=1.5, help="interaction range (default 1.5)")
+    p.add_argument("--friction-angle", type=float, default=30.0, help="phi_i of intact links [deg] (default 30)")
+    p.add_argument("--contact-friction-angle", type=float, default=30.0, help="phi_c [deg] (default 30)")
+    p.add_argument("--softening", type=float, default=5.0, help="zeta, softening ductility (default 5)")
+    p.add_argument("--rolling-stiffness", type=float, default=0.2,
+                   help="beta_r of the moment transfer of intact links, K_r = beta_r K_n R_a R_b (default 0.2; "
+                   "0 frees the rotations, which caps f_c/f_t near 7)")
+    p.add_argument("--quick", action="store_true", help="the small quick specimen (tests)")
+    p.add_argument("--out", required=True, metavar="PARAMS.toml", help="output parameter file")
+    add_common(p)
+    p.set_defaults(handler=run)
+
+
+def run(args) -> int:
+    from femdem.dem.laws.hentz import HentzParams
+    from femdem.dem.model import build_model, de_density
+    from femdem.errors import InputError
+    from femdem.materials.calibration import calibrate
+    from femdem.materials.concrete import Concrete
+    from femdem.materials.params_file import write_params
+    from femdem.materials.virtual_tests import make_specimen
+    from femdem.studies.uniaxial import default_specimen, load_specimen
+
+    targets = Concrete(young=args.young, poisson=args.poisson, tensile_strength=args.tensile_strength,
+                       compressive_strength=args.compressive_strength, density=args.density)
+    out = Path(args.out)
+    if out.is_dir():
+        raise InputError(f"--out {out}: is a folder, expected a file name")
+    if not out.parent.exists():
+        raise InputError(f"--out {out}: folder {out.parent} does not exist")
+    if args.gamma < 1.0:
+        raise InputError(f"--gamma = {args.gamma:g}: must be >= 1")
+    start = HentzParams(young_de=targets.young, stiffness_ratio=0.2, tensile_strength=targets.tensile_strength,
+                        cohesion=targets.compressive_strength, friction_angle=math.radians(args.friction_angle),
+                        contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
+                        gamma=args.gamma, rolling_stiffness=args.rolling_stiffness)
+    t0 = time.perf_counter()
+    x, r, lo, hi = load_specimen(args.pack) if args.pack else default_specimen(args.quick)
+    model = build_model(x, r, start, density=de_density(targets.density, r, float((hi - lo).prod())))
+    spec = make_specimen(x, r, lo, hi)
+    print(f"specimen: {model.n_particles} spheres, {model.n_links} links (gamma = {args.gamma:g}, "
+          f"coordination {model.coordination:.2f})")
+    result = calibrate(model, spec, targets, log=lambda s: print(s, flush=True))
+    seconds = time.perf_counter() - t0
+    print(f"{'':22s}{'target':>14s}{'achieved':>14s}{'error':>9s}")
+    for name, target, achieved, err in result.table():
+        print(f"{name:22s}{target:14.5g}{achieved:14.5g}{100 * err:8.2f}%")
+    print(f"calibration: {seconds:.1f} s")
+    info = {f"target_{k}": v for k, v, _, _ in result.table()}
+    info.update({f"achieved_{k}": a for k, _, a, _ in result.table()})
+    info.update({"n_particles": model.n_particles, "seconds": seconds,
+                 "pack": str(args.pack) if args.pack else ("default quick" if args.quick else "default")})
+    write_params(out, result.params, targets.density, calibration=info,
+                 comment="femdem micro parameters (femdem calibrate); SI units, angles in degrees")
+    print(f"wrote {out}")
+    return 0

@@ -1,0 +1,114 @@
+"""PARAMS.toml: the DEM micro parameters written by ``femdem calibrate`` and read by studies and cases.
+
+Layout (SI units; angles in degrees, as engineers quote them)::
+
+    [dem]
+    young_de = 5.1e10                # E_DE, contact modulus [Pa]
+    stiffness_ratio = 0.21           # alpha = K_s/K_n [-]
+    tensile_strength = 4.2e6         # t [Pa]
+    cohesion = 4.1e7                 # C_0 [Pa]
+    friction_angle_deg = 30.0        # phi_i [deg]
+    contact_friction_angle_deg = 30.0
+    softening = 5.0                  # zeta [-]
+    gamma = 1.5                      # interaction range [-]
+    density = 2400.0                 # concrete density [kg/m^3] (the DE density follows from the packing)
+
+    [calibration]                    # informational: targets and achieved values
+"""
+
+from __future__ import annotations
+
+import difflib
+import math
+import os
+import tomllib
+from pathlib import Path
+
+from femdem.dem.laws.hentz import HentzParams
+from femdem.errors import InputError
+
+DEM_KEYS = {
+    "young_de": float, "stiffness_ratio": float, "tensile_strength": float, "cohesion": float,
+    "friction_angle_deg": float, "contact_friction_angle_deg": float, "softening": float, "gamma": float,
+    "density": float,
+}
+REQUIRED = ("young_de", "stiffness_ratio", "tensile_strength", "cohesion")
+
+
+def params_to_dict(params: HentzParams, density: float) -> dict:
+    return {
+        "young_de": params.young_de, "stiffness_ratio": params.stiffness_ratio,
+        "tensile_strength": params.tensile_strength, "cohesion": params.cohesion,
+        "friction_angle_deg": math.degrees(params.friction_angle),
+        "contact_friction_angle_deg": math.degrees(params.contact_friction_angle),
+        "softening": params.softening, "gamma": params.gamma, "density": density,
+    }
+
+
+def params_from_dict(d: dict, source: str = "params") -> tuple[HentzParams, float]:
+    """HentzParams and concrete density from a ``[dem]`` table; one-line `InputError` on bad keys/values."""
+    for key, value in d.items():
+        if key not in DEM_KEYS:
+            hint = difflib.get_close_matches(key, DEM_KEYS, n=1)
+            raise InputError(f"{source}: unknown key dem.{key}" + (f" (did you mean '{hint[0]}'?)" if hint else ""))
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{source}: dem.{key} = {value!r}: must be a number")
+    for key in REQUIRED:
+        if key not in d:
+            raise InputError(f"{source}: dem.{key} is missing")
+    kwargs = {k: float(d[k]) for k in ("young_de", "stiffness_ratio", "tensile_strength", "cohesion") }
+    for k in ("softening", "gamma"):
+        if k in d:
+            kwargs[k] = float(d[k])
+    for k in ("friction_angle", "contact_friction_angle"):
+        if f"{k}_deg" in d:
+            kwargs[k] = math.radians(float(d[f"{k}_deg"]))
+    density = float(d.get("density", 2400.0))
+    if not density > 0:
+        raise InputError(f"{source}: dem.density = {density:g}: must be > 0")
+    try:
+        params = HentzParams(**kwargs)
+    except InputError as exc:
+        raise InputError(f"{source}: {exc}") from None
+    return params, density
+
+
+def read_params(path: str | os.PathLike) -> tuple[HentzParams, float]:
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(f"{path}: parameter file not found")
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise InputError(f"{path}: malformed TOML ({exc})") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: cannot read ({exc.__class__.__name__})") from None
+    if "dem" not in data or not isinstance(data["dem"], dict):
+        raise InputError(f"{path}: no [dem] table")
+    return params_from_dict(data["dem"], source=str(path))
+
+
+def _toml_value(v) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, (int, float)):
+        return repr(float(v)) if isinstance(v, float) else str(v)
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    raise TypeError(type(v))
+
+
+def write_params(path: str | os.PathLike, params: HentzParams, density: float, calibration: dict | None = None,
+                 comment: str = "") -> None:
+    """Write PARAMS.toml atomically (temporary file, then rename)."""
+    path = Path(path)
+    lines = [f"# {line}" for line in comment.splitlines()] + ["[dem]"]
+    for k, v in params_to_dict(params, density).items():
+        lines.append(f"{k} = {_toml_value(v)}")
+    if calibration:
+        lines += ["", "[calibration]"]
+        for k, v in calibration.items():
+            lines.append(f"{k} = {_toml_value(v)}")
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text("\n".join(lines) + "\n")
+    os.replace(tmp, path)

@@ -1,0 +1,188 @@
+"""Simulated laboratory tests on a DEM specimen: static elastic, quasi-static uniaxial tension and compression.
+
+Set-up (after YADE's uniax.py, see physics-notes §2.6): the specimen axis is z; the spheres of the first layer at
+each end form the platens, moved along z with prescribed velocities ±v/2 (v = strain rate x length) and free
+across (frictionless platens); every other sphere starts from the matching affine velocity field so that no
+shock is sent into the specimen. Cundall local damping keeps the test quasi-static.
+
+    stress  sigma = (F_bot,z - F_top,z) / (2 A)     (F_*: link and contact forces on the platen spheres, z
+                                                    component; tension positive; A the nominal cross-section)
+    strain  eps   = (zbar_top - zbar_bot) / L0 - 1  (zbar: mean centre height of the platen spheres)
+    E       slope of sigma(eps) fitted on the elastic window of the rising branch: 10-40 % of the peak in
+            tension, 2-10 % of the peak in compression (with f_c/f_t ~ 10, 10 % of f_c is already about f_t: above
+            it lateral links start to crack and the secant no longer measures the elastic modulus)
+    nu      -1/2 (eps_x + eps_y) / eps_z with eps_k the slope of the interior spheres' displacement increment
+            against their position on each axis, over the same window (physics-notes §1.3)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+from femdem.dem.model import DEMModel
+from femdem.dem.simulation import DEMSolver
+from femdem.dem.stiffness import link_network_stiffness
+from femdem.errors import InputError
+
+
+@dataclass(frozen=True, eq=False)
+class Specimen:
+    """A prismatic specimen along z: platen and interior sphere sets and the nominal geometry."""
+
+    area: float
+    length: float
+    bottom: np.ndarray
+    top: np.ndarray
+    interior: np.ndarray
+
+
+def make_specimen(particle_x: np.ndarray, particle_radius: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> Specimen:
+    """Platens: spheres whose centre lies within 1.1 mean radii of the lowest/highest centre.
+
+    Interior (for nu): centres at least 2 mean radii from the lateral faces and in the middle 60 % of the height.
+    """
+    x, r = particle_x, particle_radius
+    rm = float(r.mean())
+    z = x[:, 2]
+    bottom = np.flatnonzero(z <= z.min() + 1.1 * rm)
+    top = np.flatnonzero(z >= z.max() - 1.1 * rm)
+    zmid, half = 0.5 * (z.min() + z.max()), 0.5 * (z.max() - z.min())
+    lateral = np.min(np.stack([x[:, 0] - lo[0], hi[0] - x[:, 0], x[:, 1] - lo[1], hi[1] - x[:, 1]]), axis=0)
+    interior = np.flatnonzero((lateral >= 2.0 * rm) & (np.abs(z - zmid) <= 0.6 * half))
+    if len(bottom) < 3 or len(top) < 3 or len(interior) < 10:
+        raise InputError("specimen: too few spheres for platens and interior (use a finer packing)")
+    area = float((hi[0] - lo[0]) * (hi[1] - lo[1]))
+    length = float(z[top].mean() - z[bottom].mean())
+    return Specimen(area=area, length=length, bottom=bottom, top=top, interior=interior)
+
+
+def _strain_slopes(x0: np.ndarray, du: np.ndarray) -> np.ndarray:
+    """Least-squares slopes d(du_k)/d(x_k) for k = x, y, z."""
+    return np.array([np.polyfit(x0[:, k], du[:, k], 1)[0] for k in range(3)])
+
+
+def elastic_static(model: DEMModel, spec: Specimen, strain: float = 1e-5) -> tuple[float, float]:
+    """E and nu of the intact link network by one linear static solve (no dynamics, no damage).
+
+    The platens take u_z = ±strain L/2 and are free across; a weak spring (1e-10 of the mean diagonal) on every
+    DOF removes the rigid modes across the axis.
+    """
+    x = model.particle_x0
+    K = link_network_stiffness(x, model.particle_radius, model.link_pairs, model.link_kn, model.link_ks,
+                               model.link_kr).tocsc()
+    N = K.shape[0]
+    fixed = np.concatenate([6 * spec.bottom + 2, 6 * spec.top + 2])
+    u_fixed = np.concatenate([np.full(len(spec.bottom), -0.5), np.full(len(spec.top), 0.5)]) * strain * spec.length
+    free = np.setdiff1d(np.arange(N), fixed)
+    reg = 1e-10 * float(K.diagonal().mean())
+    Kff = (K[free][:, free] + reg * sp.identity(len(free), format="csc")).tocsc()
+    rhs = -K[free][:, fixed] @ u_fixed
+    u = np.zeros(N)
+    u[fixed] = u_fixed
+    u[free] = spla.spsolve(Kff, rhs)
+    f = K @ u
+    f_top = f[6 * spec.top + 2].sum()
+    f_bot = f[6 * spec.bottom + 2].sum()
+    stress = 0.5 * (f_top - f_bot) / spec.area
+    young = stress / strain
+    disp = u.reshape(-1, 6)[:, :3]
+    e = _strain_slopes(x[spec.interior], disp[spec.interior])
+    return float(young), float(-0.5 * (e[0] + e[1]) / e[2])
+
+
+@dataclass
+class UniaxialResult:
+    """Curve and figures of one uniaxial test (tension: stress > 0, compression: stress < 0)."""
+
+    mode: str
+    strain_rate: float
+    dt: float
+    strain: np.ndarray
+    stress: np.ndarray
+    strength: float
+    peak_strain: float
+    young_modulus: float
+    poisson_ratio: float
+    steps: int
+    peak_damage: np.ndarray = field(repr=False, default=None)
+    peak_x: np.ndarray = field(repr=False, default=None)
+    final_damage: np.ndarray = field(repr=False, default=None)
+    final_x: np.ndarray = field(repr=False, default=None)
+
+
+def uniaxial_test(model: DEMModel, spec: Specimen, mode: str, *, strain_rate: float, damping: float = 0.4,
+                  dt_safety: float = 0.8, stop_drop: float = 0.5, max_strain: float = 2e-2,
+                  records_to_peak: int = 400, expected_peak_strain: float | None = None,
+                  progress=None, max_steps: int = 2_000_000) -> UniaxialResult:
+    """Quasi-static uniaxial tension (``mode='tension'``) or compression until the stress has dropped to
+    `stop_drop` times its peak (or `max_strain`).
+
+    strain_rate : |d eps/dt| [1/s]
+    """
+    if mode not in ("tension", "compression"):
+        raise InputError(f"mode = {mode!r}: must be 'tension' or 'compression'")
+    sign = 1.0 if mode == "tension" else -1.0
+    solver = DEMSolver(model, damping=damping, dt_safety=dt_safety)
+    s = solver.state
+    z = s.particle_x[:, 2]
+    zmid = 0.5 * (z[spec.top].mean() + z[spec.bottom].mean())
+    rate = sign * strain_rate
+    s.particle_v[:, 2] = rate * (z - zmid)
+    for group in (spec.bottom, spec.top):
+        solver.fixed[group, 2] = True
+        solver.v_fixed[group, 2] = rate * (z[group] - zmid)
+    L0 = spec.length
+    dt = solver.dt
+    if expected_peak_strain is None:
+        expected_peak_strain = 3.0 * model.params.tensile_strength / model.params.young_de
+        if mode == "compression":
+            expected_peak_strain *= 10.0
+    every = max(1, int(expected_peak_strain / (strain_rate * dt) / records_to_peak))
+    x_int0 = s.particle_x[spec.interior].copy()
+    strains, stresses, interior = [0.0], [0.0], [np.zeros_like(x_int0)]
+    peak, peak_at = 0.0, 0
+    step = 0
+    while step < max_steps:
+        solver.run(every)
+        step += every
+        f = solver.force
+        stress = 0.5 * (f[spec.bottom, 2].sum() - f[spec.top, 2].sum()) / spec.area
+        strain = (s.particle_x[spec.top, 2].mean() - s.particle_x[spec.bottom, 2].mean()) / L0 - 1.0
+        strains.append(strain)
+        stresses.append(stress)
+        interior.append(s.particle_x[spec.interior] - x_int0)
+        if progress is not None:
+            progress.advance(every, sim=f"eps={strain:+.2e}")
+        if sign * stress > peak:
+            peak, peak_at = sign * stress, len(stresses) - 1
+            peak_damage, peak_x = solver.link_damage(), s.particle_x.copy()
+        if (peak > 0 and sign * stress < stop_drop * peak and len(stresses) - 1 > peak_at) or abs(strain) > max_strain:
+            break
+    strain_arr, stress_arr = np.array(strains), np.array(stresses)
+    window = (0.1, 0.4) if mode == "tension" else (0.02, 0.10)
+    young, nu = _elastic_window(strain_arr, stress_arr, peak_at, interior, x_int0, sign, window)
+    return UniaxialResult(mode=mode, strain_rate=strain_rate, dt=dt, strain=strain_arr, stress=stress_arr,
+                          strength=peak, peak_strain=float(abs(strain_arr[peak_at])), young_modulus=young,
+                          poisson_ratio=nu, steps=step, peak_damage=peak_damage, peak_x=peak_x,
+                          final_damage=solver.link_damage(), final_x=s.particle_x.copy())
+
+
+def _elastic_window(strain, stress, peak_at, interior, x_int0, sign, window):
+    """E and nu from the records between window[0] and window[1] times the peak stress on the rising branch."""
+    rising = sign * stress[: peak_at + 1]
+    peak = rising.max()
+    lo = int(np.argmax(rising >= window[0] * peak))
+    hi = int(np.argmax(rising >= window[1] * peak))
+    if hi - lo < 2:
+        lo, hi = 0, max(2, peak_at)
+    window = slice(lo, hi + 1)
+    young = float(np.polyfit(strain[window], stress[window], 1)[0])
+    du = interior[hi] - interior[lo]
+    e = _strain_slopes(x_int0, du)
+    nu = float(-0.5 * (e[0] + e[1]) / e[2]) if e[2] != 0 else math.nan
+    return young, nu
