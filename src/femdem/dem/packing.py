@@ -46,6 +46,7 @@ INTERIOR_DEPTH_FACTOR = 2.0
 _QUADRATURE_POINTS = 512
 _SKIN = 0.5     # Verlet-list skin [mean radii]; any value gives the same packing, only the cost changes
 _DT_MAX = 0.4   # FIRE largest step (unit mass and stiffness: the stable limit is ~0.5 here)
+_JAM_CHECK = 400  # steps between jamming checks after growth; a stalled check drops the 0.5 % most overlapped
 _QUADRATURE_SEED = 20261214
 
 
@@ -271,14 +272,16 @@ def pack_region(region: Region, radius: float, spread: float, seed: int = 0, *,
 
     phi0 = 4.0 / 3.0 * math.pi * float(np.sum(r_final ** 3)) / region.volume
     s0 = min(1.0, (start_fraction / phi0) ** (1.0 / 3.0))
-    x, steps = _relax(region, x, r_final, s0, growth_steps, max_steps, overlap_tolerance, progress)
+    x, keep, steps = _relax(region, x, r_final, s0, growth_steps, max_steps, overlap_tolerance, progress)
+    n_removed = n - keep.size
+    r_final = np.ascontiguousarray(r_final[keep])
     x = _project_inside(region, x, r_final)
 
     stats = packing_stats(x, r_final, region)
     info = {"region": _describe(region), "radius": repr(float(radius)), "spread": repr(float(spread)),
             "seed": int(seed), "target_fraction": target_fraction, "overlap_tolerance": overlap_tolerance,
             "start_fraction": start_fraction, "growth_steps": growth_steps, "max_steps": max_steps,
-            "steps": steps}
+            "steps": steps, "removed": n_removed}
     return Packing(x, r_final, stats, info)
 
 
@@ -319,35 +322,37 @@ def _random_centres(region: Region, r: np.ndarray, rng: np.random.Generator) -> 
 
 
 def _relax(region, x, r_final, s0, growth_steps, max_steps, tol, progress):
-    """FIRE minimisation of the overlap energy while radii grow from s0 r to r (see module docstring)."""
+    """FIRE minimisation of the overlap energy while radii grow from s0 r to r (see module docstring).
+
+    Returns the centres, the indices of the spheres kept (see `_JAM_CHECK`) and the number of steps.
+    """
     from femdem.progress import progress_bar
 
-    n = x.shape[0]
     x = np.ascontiguousarray(x, dtype=np.float64)
-    v = np.zeros_like(x)
-    force = np.zeros_like(x)
-    overlap_rel = np.zeros(n)
-    disp2 = np.zeros(n)
-    start = np.empty(n + 1, np.int64)
+    keep = np.arange(x.shape[0])
     r_mean = float(np.mean(r_final))
     r_max = float(np.max(r_final))
     skin = _SKIN * r_mean
     # FIRE constants (Bitzek et al. 2006); unit mass and stiffness, so times are dimensionless
-    dt_max, dt, alpha0, f_inc, f_dec, f_alpha, n_min = _DT_MAX, 0.05, 0.1, 1.1, 0.5, 0.99, 5
-    alpha = alpha0
-    since_negative = 0
-
-    s = s0
+    dt_max, dt0, alpha0, f_inc, f_dec, f_alpha, n_min = _DT_MAX, 0.05, 0.1, 1.1, 0.5, 0.99, 5
+    dt, alpha, since_negative = dt0, alpha0, 0
+    v = np.zeros_like(x)
     s_build = -1.0
-    nbr = np.empty(0, np.int64)
-    wall_ids = np.empty(0, np.int64)
-    x_ref = x.copy()
+    worst_at_check = np.inf
     step = 0
     with (progress_bar(max_steps, "packing", unit="steps") if progress else contextlib.nullcontext(_NoBar())) as bar:
         while step < max_steps:
             growing = step < growth_steps
             s = s0 + (1.0 - s0) * min(1.0, (step + 1) / growth_steps) if growing else 1.0
-            r = s * r_final
+            if s_build < 0.0:  # (re)allocate after start or removal
+                n = x.shape[0]
+                rk = r_final[keep]
+                force = np.zeros_like(x)
+                overlap_rel = np.zeros(n)
+                disp2 = np.zeros(n)
+                start = np.empty(n + 1, np.int64)
+                x_ref = x.copy()
+            r = s * rk
             if s_build < 0.0 or 2.0 * math.sqrt(_max(disp2)) + 2.0 * (s - s_build) * r_max >= skin:
                 pairs, _ = find_pairs(x, r + 0.5 * skin, 1.0)
                 nbr = np.empty(2 * pairs.shape[0], np.int64)
@@ -357,7 +362,6 @@ def _relax(region, x, r_final, s0, growth_steps, max_steps, tol, progress):
                 disp2[:] = 0.0
                 s_build = s
             _overlap_forces(x, r, start, nbr, force, overlap_rel)
-            worst = _max(overlap_rel)
             if wall_ids.size:
                 xw = x[wall_ids]
                 # walls stand tol r inside the region, so a converged packing needs no projection
@@ -366,9 +370,22 @@ def _relax(region, x, r_final, s0, growth_steps, max_steps, tol, progress):
                 if hit.any():
                     ids = wall_ids[hit]
                     force[ids] -= excess[hit, None] * region.normal(xw[hit])
-                    worst = max(worst, float(np.max(excess[hit] / r[ids])))
+                    overlap_rel[ids] = np.maximum(overlap_rel[ids], excess[hit] / r[ids])
+            worst = _max(overlap_rel)
             if not growing and worst <= tol:
                 break
+            if not growing and (step - growth_steps) % _JAM_CHECK == _JAM_CHECK - 1:
+                if worst > 0.7 * worst_at_check:  # stalled: the region holds too many spheres (jammed)
+                    k = max(1, x.shape[0] // 200)
+                    drop = np.argsort(-overlap_rel, kind="stable")[:k]
+                    mask = np.ones(x.shape[0], bool)
+                    mask[drop] = False
+                    x, v, keep = np.ascontiguousarray(x[mask]), np.ascontiguousarray(v[mask]), keep[mask]
+                    s_build, worst_at_check = -1.0, np.inf
+                    dt, alpha, since_negative = dt0, alpha0, 0
+                    v[:] = 0.0
+                    continue
+                worst_at_check = worst
             p, f2, v2 = _power_norms(force, v)
             if p > 0.0:
                 since_negative += 1
@@ -385,8 +402,8 @@ def _relax(region, x, r_final, s0, growth_steps, max_steps, tol, progress):
             _fire_move(x, v, force, dt, alpha, mix, x_ref, disp2)
             step += 1
             if step % 100 == 0:
-                bar.advance(100, sim=f"s={s:.4f} overlap={worst:.2e}")
-    return x, step
+                bar.advance(100, sim=f"s={s:.4f} overlap={worst:.2e} spheres={x.shape[0]}")
+    return x, keep, step
 
 
 class _NoBar:
