@@ -203,7 +203,7 @@ class Packing:
 
 
 def expected_count(region: Region, radius: float, spread: float, target_fraction: float = 0.625,
-                   wall_depth_factor: float = 0.35) -> int:
+                   wall_depth_factor: float = 0.42) -> int:
     """Sphere count for `target_fraction` in the region eroded by `wall_depth_factor` mean radii.
 
     ``<r^3> = R^3 (1 + S^2)`` for radii uniform in ``[R(1-S), R(1+S)]``.
