@@ -54,8 +54,9 @@ def critical_time_step(model: FEModel) -> float:
     """Largest stable step [s]: min over elements of 2 / omega_max,e (element eigenvalue bound, from each
     element's stiffness and lumped mass), reduced for stiffness-proportional damping.
 
-    For a cube of edge h this is kappa(nu) h / c_d with c_d = sqrt((lambda + 2 mu) / rho) (kappa = 0.90 at
-    nu = 0, 0.81 at nu = 0.2, 0.73 at nu = 0.3): the step follows the element size and the dilatational speed.
+    For a cube of edge h this is kappa(nu) h / c_d with c_d = sqrt((lambda + 2 mu) / rho) (kappa = 1 at
+    nu = 0, sqrt(2/3) = 0.816 at nu = 0.2, 0.734 at nu = 0.3, 0.616 at nu = 0.45): the step follows the element
+    size and the dilatational speed, and the eigenvalue bound also covers distorted elements.
     """
     dt = float(model.elem_dt.min())
     beta = model.damping.stiffness

@@ -10,8 +10,9 @@ Node order (VTK, gmsh, meshio ``hexahedron``, Abaqus C3D8)::
          0 -------- 1
 
 ``N_a(xi) = 1/8 (1 + xi_a xi)(1 + eta_a eta)(1 + zeta_a zeta)`` with ``(xi_a, eta_a, zeta_a)`` the corner
-signs in `REF_NODES`. Full 2x2x2 Gauss integration (exact for the stiffness of a parallelepiped and for the
-row-sum mass with a trilinear weight alpha).
+signs in `REF_NODES`. Full 2x2x2 Gauss integration: exact for the stiffness and for the alpha-weighted row-sum
+mass (trilinear alpha) of a parallelepiped; on a general hexahedron det J is not constant and both are
+approximations of the usual O(h^2) quadrature accuracy.
 """
 
 from __future__ import annotations
@@ -35,7 +36,7 @@ _G = 1.0 / np.sqrt(3.0)
 QP_POINTS = np.array([[sx * _G, sy * _G, sz * _G] for sz in (-1, 1) for sy in (-1, 1) for sx in (-1, 1)],
                      dtype=np.float64)
 QP_WEIGHTS = np.ones(8, dtype=np.float64)
-#: the mass uses the same rule: exact for the row sum of  int alpha rho N_i N_k  with trilinear alpha
+#: the mass uses the same rule (exact for  int alpha rho N_i  on parallelepipeds, alpha trilinear)
 MASS_QP_POINTS = QP_POINTS
 MASS_QP_WEIGHTS = QP_WEIGHTS
 

@@ -8,6 +8,8 @@ named by their index in the returned mesh). Every problem is an InputError namin
 
 from __future__ import annotations
 
+import contextlib
+import io
 import os
 from pathlib import Path
 
@@ -30,10 +32,15 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     name = path.name
     if not path.is_file():
         raise InputError(f"{name}: no such mesh file ({path})")
+    chatter = io.StringIO()
     try:
-        raw = meshio.read(path)
-    except Exception as exc:  # meshio raises many types (ReadError, KeyError, ValueError...)
-        reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        # meshio prints its own error and calls sys.exit when no reader accepts the file: keep it quiet
+        with contextlib.redirect_stdout(chatter), contextlib.redirect_stderr(chatter):
+            raw = meshio.read(path)
+    except (Exception, SystemExit) as exc:  # meshio raises many types (ReadError, KeyError, ValueError...)
+        text = str(exc).strip() if not isinstance(exc, SystemExit) else ""
+        text = text or chatter.getvalue().strip() or type(exc).__name__
+        reason = " ".join(text.split()).removeprefix("Error:").strip().replace(str(path), name)
         raise InputError(f"{name}: cannot read mesh: {reason}") from None
     kinds: dict[ElementType, list[np.ndarray]] = {}
     for block in raw.cells:

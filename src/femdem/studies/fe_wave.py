@@ -119,10 +119,10 @@ def wave_study(outdir: Path, opts: dict) -> dict:
     station_x = np.unique(np.clip(np.round(want / (L / (len(planes) - 1))), 1, len(planes) - 2))
     station_x = station_x * (L / (len(planes) - 1))
     station_nodes = [np.flatnonzero(np.abs(x[:, 0] - sx) < 1e-6 * h) for sx in station_x]
-    # run until the front has passed the last station by half a rise time; the wave reflected at x = L
-    # reaches that station only at (2 L - x_last) / c, later since x_last <= 0.8 L and t_r is short
+    # run until the front has passed the last station by half a rise time; the wave reflected at the free end
+    # x = L must not reach that station before the incident front has
     t_end = rise / 2 + station_x[-1] / theory + rise / 2
-    if t_end >= (2 * L - station_x[-1]) / theory:
+    if rise / 2 + station_x[-1] / theory >= (2 * L - station_x[-1]) / theory:
         raise InputError(f"fe-wave: rise_elements = {opts['rise_elements']:g} is too long for the bar: the end "
                          "reflection would reach the stations first")
     n_steps = int(math.ceil(t_end / dt))

@@ -1,0 +1,194 @@
+"""Central differences: energy conservation, the stable step, boundary conditions, damping, a cantilever."""
+
+import numpy as np
+import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as sla
+
+from femdem.fem import (Damping, Fixed, FEState, FEWork, NodalForce, PrescribedVelocity, Pressure, box_mesh,
+                        build_model, commit, constant, critical_time_step, face_set, fe_internal_force,
+                        kinetic_energy, node_set, on_plane, stable_time_step, start, step, stiffness_matrix,
+                        strain_energy, total_force, trial_displacement)
+
+from conftest import CONCRETE, distorted_box
+
+
+def _smooth_field(x):
+    L = x.max(axis=0)
+    return 1e-5 * np.stack([np.sin(np.pi * x[:, 0] / L[0]), x[:, 0] ** 2 * x[:, 1], np.cos(x[:, 2] + x[:, 0])], 1)
+
+
+def run_energy(model, state, dt, n_steps):
+    """Time-centred total energy E_n = 1/2 M v(t-dt/2).v(t+dt/2) + 1/2 u.f_int(u) at every step."""
+    work = FEWork.for_model(model)
+    energy = np.empty(n_steps)
+    for k in range(n_steps):
+        v_before = state.node_v.copy()
+        f_int = fe_internal_force(model, state.node_u, np.empty_like(state.node_u), work)
+        e_strain = strain_energy(state.node_u, f_int)
+        step(model, state, dt, work)
+        energy[k] = kinetic_energy(model, v_before, state.node_v) + e_strain
+    return energy
+
+
+@pytest.mark.parametrize("alpha", [False, True], ids=["plain", "alpha-weighted"])
+def test_energy_conserved_undamped(elem_type, alpha):
+    """Linear and undamped, central differences conserve the time-centred energy exactly; the drift over
+    1e4 steps at 0.9 dt_crit on a distorted clamped mesh must stay below 1e-4 (it is ~1e-12)."""
+    mesh = distorted_box(elem_type, counts=(4, 2, 2), amount=0.2, seed=1)
+    node_alpha = 0.2 + 0.8 * mesh.node_x[:, 0] if alpha else None
+    model = build_model(mesh, CONCRETE, node_alpha=node_alpha, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))])
+    state = FEState.zeros(model)
+    state.node_u[:] = _smooth_field(mesh.node_x)
+    state.node_u[model.bc_fixed_dofs // 3, model.bc_fixed_dofs % 3] = 0.0
+    dt = stable_time_step(model, 0.9)
+    energy = run_energy(model, state, dt, 10_000)
+    drift = np.abs(energy - energy[0]).max() / energy[0]
+    assert drift <= 1e-4
+    np.testing.assert_allclose(energy, energy[0], rtol=1e-10)
+
+
+def test_damping_dissipates_monotonically():
+    mesh = box_mesh([0, 0, 0], [1.0, 0.25, 0.25], counts=(8, 2, 2))
+    for damping in (Damping(mass=200.0), Damping(stiffness=2e-6)):
+        model = build_model(mesh, CONCRETE, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))], damping=damping)
+        state = FEState.zeros(model)
+        state.node_u[:] = _smooth_field(mesh.node_x)
+        state.node_u[model.bc_fixed_dofs // 3, model.bc_fixed_dofs % 3] = 0.0
+        e = run_energy(model, state, stable_time_step(model), 2000)
+        assert np.all(np.diff(e) <= 1e-12 * e[0])
+        assert e[-1] < 0.5 * e[0]
+
+
+def test_critical_step_bounds_the_global_one_and_is_tight(elem_type):
+    """dt_crit (element bound) <= 2 / omega_max of the assembled system, and not much smaller; a run at
+    1.05 x the true global limit diverges, one at dt_crit does not."""
+    mesh = distorted_box(elem_type, counts=(3, 3, 2), amount=0.15, seed=3)
+    model = build_model(mesh, CONCRETE)
+    K = stiffness_matrix(model).tocsc()
+    m = np.repeat(model.node_mass, 3)
+    A = sp.diags(1 / np.sqrt(m)) @ K @ sp.diags(1 / np.sqrt(m))
+    om_max = np.sqrt(sla.eigsh(A, k=1, which="LA", return_eigenvectors=False)[0])
+    dt_global = 2.0 / om_max
+    dt = critical_time_step(model)
+    assert dt <= dt_global * (1 + 1e-12)
+    assert dt >= 0.5 * dt_global
+    for factor, stable in ((1.0, True), (1.05 * dt_global / dt, False)):
+        state = FEState.zeros(model)
+        state.node_u[:] = 1e-6 * np.random.default_rng(0).standard_normal(state.node_u.shape)
+        work = FEWork.for_model(model)
+        for _ in range(600):
+            step(model, state, factor * dt, work)
+        grown = np.abs(state.node_u).max() > 1e-3
+        assert grown != stable
+
+
+def test_cube_step_follows_size_and_dilatational_speed():
+    """For cubes of edge h, dt_crit = kappa h / c_d with kappa = 1 at nu = 0 (the 1-D bar value) and
+    sqrt(2/3) at nu = 0.2 (element eigenvalue of the fully integrated hex8 with lumped mass)."""
+    from femdem.fem import LinearElastic
+
+    for h in (0.05, 0.1):
+        model = build_model(box_mesh([0, 0, 0], [1, 1, 1], h), CONCRETE)
+        np.testing.assert_allclose(critical_time_step(model) * CONCRETE.dilatational_speed / h, np.sqrt(2 / 3),
+                                   rtol=1e-12)
+        nu0 = LinearElastic(30e9, 0.0, 2400.0)
+        np.testing.assert_allclose(critical_time_step(build_model(box_mesh([0, 0, 0], [1, 1, 1], h), nu0))
+                                   * nu0.dilatational_speed / h, 1.0, rtol=1e-12)
+        np.testing.assert_allclose(stable_time_step(model, 0.5), 0.5 * critical_time_step(model), rtol=1e-15)
+    damped = build_model(box_mesh([0, 0, 0], [1, 1, 1], 0.1), CONCRETE, damping=Damping(stiffness=1e-6))
+    assert critical_time_step(damped) < critical_time_step(model)
+
+
+def test_boundary_conditions_in_a_step():
+    mesh = box_mesh([0, 0, 0], [1.0, 0.2, 0.2], counts=(5, 1, 1))
+    left, right = node_set(mesh, on_plane(0, 0.0)), node_set(mesh, on_plane(0, 1.0))
+    bottom = node_set(mesh, on_plane(2, 0.0))
+    model = build_model(mesh, CONCRETE, fixed=[Fixed(left), Fixed(bottom, (2,))],
+                        velocities=[PrescribedVelocity(right, 0, constant(2.0))],
+                        forces=[NodalForce(right, [0.0, 1e3, 0.0])])
+    state, work = FEState.zeros(model), FEWork.for_model(model)
+    dt = stable_time_step(model)
+    for _ in range(50):
+        step(model, state, dt, work)
+    np.testing.assert_array_equal(state.node_u[left], 0.0)
+    np.testing.assert_array_equal(state.node_u[bottom, 2], 0.0)
+    np.testing.assert_allclose(state.node_u[right, 0], 2.0 * 50 * dt, rtol=1e-12)
+    np.testing.assert_allclose(state.node_v[right, 0], 2.0, rtol=1e-12)
+    assert (state.node_u[right, 1] > 0).all()                                       # pushed by the force
+    free = np.setdiff1d(np.arange(mesh.n_nodes), np.concatenate([left, right]))
+    assert np.abs(state.node_u[free, 2]).max() > 0 or np.all(np.isin(free, bottom))
+    with pytest.raises(Exception, match="already constrained"):
+        build_model(mesh, CONCRETE, fixed=[Fixed(right)], velocities=[PrescribedVelocity(right, 0, constant(1))])
+
+
+def test_pressure_resultant_and_distribution():
+    mesh = box_mesh([0, 0, 0], [1.0, 0.6, 0.4], counts=(2, 3, 2))
+    faces = face_set(mesh, on_plane(0, 1.0))
+    assert len(faces) == 6
+    model = build_model(mesh, CONCRETE, pressures=[Pressure(faces, 1e6)])
+    f = np.zeros((mesh.n_nodes, 3))
+    from femdem.fem import fe_external_force
+    fe_external_force(model, 0.0, f)
+    np.testing.assert_allclose(f.sum(axis=0), [-1e6 * 0.6 * 0.4, 0, 0], rtol=1e-14, atol=1e-6)
+    corner = node_set(mesh, lambda p: (np.abs(p[:, 0] - 1) < 1e-9) & (p[:, 1] < 1e-9) & (p[:, 2] < 1e-9))
+    np.testing.assert_allclose(f[corner, 0], -1e6 * 0.2 * 0.2 / 4, rtol=1e-14)   # a quarter of one face
+    tets = box_mesh([0, 0, 0], [1.0, 0.6, 0.4], counts=(2, 3, 2), elem_type=1)
+    tmodel = build_model(tets, CONCRETE, pressures=[Pressure(face_set(tets, on_plane(2, 0.4)), -2e5)])
+    g = fe_external_force(tmodel, 0.0, np.zeros((tets.n_nodes, 3)))
+    np.testing.assert_allclose(g.sum(axis=0), [0, 0, 2e5 * 1.0 * 0.6], rtol=1e-14, atol=1e-6)
+
+
+def test_split_step_equals_step():
+    """total_force + trial_displacement + commit (the coupling's path) is bitwise the same as step()."""
+    mesh = distorted_box(counts=(3, 2, 2))
+    model = build_model(mesh, CONCRETE, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))],
+                        damping=Damping(mass=10.0, stiffness=1e-7))
+    a, b = FEState.zeros(model), FEState.zeros(model)
+    a.node_u[:] = b.node_u[:] = _smooth_field(mesh.node_x)
+    wa, wb = FEWork.for_model(model), FEWork.for_model(model)
+    dt = stable_time_step(model)
+    u_trial = np.empty_like(a.node_u)
+    for _ in range(20):
+        step(model, a, dt, wa)
+        trial_displacement(model, b, total_force(model, b, wb), dt, u_trial)
+        commit(b, u_trial, dt)
+    np.testing.assert_array_equal(a.node_u, b.node_u)
+    np.testing.assert_array_equal(a.node_v, b.node_v)
+    assert a.time == b.time
+
+
+def test_cantilever_first_bending_frequency():
+    """Slender clamped beam (L/h = 20, 80 x 4 x 4 cubes): the first bending frequency, from the free
+    vibration of the explicit run started in the first mode shape, against Euler-Bernoulli
+    omega_1 = 1.8751^2 sqrt(E I / (rho A L^4)) within 2 % (it is 1.4 % stiff: shear locking of the fully
+    integrated hex8 in bending, partly offset by the shear flexibility Euler-Bernoulli neglects)."""
+    L, h = 1.0, 0.05
+    mesh = box_mesh([0, 0, 0], [L, h, h], counts=(80, 4, 4))
+    model = build_model(mesh, CONCRETE, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))])
+    K = stiffness_matrix(model).tocsr()
+    free = np.setdiff1d(np.arange(3 * model.n_nodes), model.bc_fixed_dofs)
+    M = sp.diags(np.repeat(model.node_mass, 3)[free])
+    w2, vec = sla.eigsh(K[free][:, free], k=1, M=M, sigma=0, which="LM")
+    omega_fe = np.sqrt(w2[0])
+    omega_eb = 1.8751040687 ** 2 * np.sqrt(CONCRETE.young * h ** 4 / 12 / (CONCRETE.density * h * h * L ** 4))
+    # explicit run from the first mode shape at rest: the tip displacement first crosses zero at T/4
+    state, work = FEState.zeros(model), FEWork.for_model(model)
+    u = np.zeros(3 * model.n_nodes)
+    u[free] = vec[:, 0] * 1e-4 / np.abs(vec[:, 0]).max()
+    state.node_u[:] = u.reshape(-1, 3)
+    dt = stable_time_step(model)
+    start(model, state, dt, work)
+    tip = node_set(mesh, on_plane(0, L))
+    comp = int(np.argmax(np.abs(state.node_u[tip]).sum(axis=0)))
+    period_guess = 2 * np.pi / omega_fe
+    crossing, prev = None, state.node_u[tip, comp].mean()
+    while crossing is None and state.time < period_guess:
+        step(model, state, dt, work)
+        cur = state.node_u[tip, comp].mean()
+        if np.sign(cur) != np.sign(prev):
+            crossing = state.time - dt * cur / (cur - prev)
+        prev = cur
+    omega_run = 0.5 * np.pi / crossing
+    np.testing.assert_allclose(omega_run, omega_fe, rtol=2e-3)     # explicit run = discrete eigenvalue
+    np.testing.assert_allclose(omega_run, omega_eb, rtol=0.02)     # discrete model = Euler-Bernoulli
