@@ -143,7 +143,8 @@ class DEMSolver:
                      + 0.5 * np.sum(m.particle_inertia * np.sum(omega * omega, axis=1)))
 
     def elastic_energy(self) -> float:
-        """Elastic energy of intact links at the current positions [J]."""
+        """Elastic energy of intact links [J] at the configuration of the last `compute_forces` (the shear
+        forces are updated there); call it between `compute_forces` and `advance`."""
         m, s = self.model, self.state
         return float(link_elastic_energy(s.link_state, m.link_kn, m.link_ks, m.link_kr, m.link_d0, m.link_pairs,
                                          s.particle_x, s.link_fs, s.link_mr, m.link_weight))

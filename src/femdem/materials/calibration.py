@@ -51,7 +51,10 @@ class CalibrationResult:
 
 def calibrate_elastic(model: DEMModel, spec: Specimen, young: float, poisson: float,
                       log=print) -> tuple[float, float]:
-    """(E_DE, alpha) giving the target E and nu on this packing (static solves)."""
+    """(E_DE, alpha) giving the target E and nu on this packing (static solves).
+
+    E_DE is returned for the model's own E_DE scale: E is proportional to E_DE at fixed alpha.
+    """
     p0 = model.params
     cache = {}
 
@@ -104,8 +107,20 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
             f"f_c = {com.strength:.4g} Pa, f_c/f_t = {ratio:.3f} (target {ratio_target:.3f})")
         err_t = ten.strength / targets.tensile_strength - 1.0
         err_c = com.strength / targets.compressive_strength - 1.0
-        if abs(err_t) < tol and abs(err_c) < tol:
+        err_e = com.young_modulus / targets.young - 1.0
+        err_nu = com.poisson_ratio / targets.poisson - 1.0
+        log(f"  E = {com.young_modulus:.4g} Pa ({100 * err_e:+.2f} %), nu = {com.poisson_ratio:.4f} "
+            f"({100 * err_nu:+.2f} %)")
+        if abs(err_t) < tol and abs(err_c) < tol and abs(err_e) < tol and abs(err_nu) < tol:
             break
+        if abs(err_e) >= tol or abs(err_nu) >= tol:
+            # the quasi-static test measures slightly other elastic values than the static solve (finite strain
+            # rate, measurement window): shift the static targets by the observed offsets and solve again
+            e_static, nu_static = elastic_static(with_params(model, p), spec)
+            young_aim = targets.young * e_static / com.young_modulus
+            nu_aim = targets.poisson - (com.poisson_ratio - nu_static)
+            young_de, alpha = calibrate_elastic(with_params(model, p), spec, young_aim, nu_aim, log=log)
+            p = replace(p, young_de=young_de, stiffness_ratio=alpha)
         # f_t scales with t at fixed q
         t_new = t * targets.tensile_strength / ten.strength
         if len(history) >= 2 and abs(math.log(history[-1]["ratio"]) - math.log(history[-2]["ratio"])) > 1e-3:

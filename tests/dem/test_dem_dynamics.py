@@ -1,0 +1,142 @@
+"""DEM dynamics: energy conservation, the stable-step bound, contacts, determinism."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from femdem.dem.laws.hentz import HentzParams
+from femdem.dem.model import build_model
+from femdem.dem.simulation import DEMSolver
+from femdem.dem.stiffness import link_network_stiffness
+
+
+def block(n_side=5, jitter=1e-3, gamma=1.6, seed=0, **kw):
+    """A jittered cubic block of spheres (R = 10 mm) with strong links (stays elastic)."""
+    rng = np.random.default_rng(seed)
+    g = np.arange(n_side) * 0.02
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.uniform(-jitter, jitter, (n_side**3, 3))
+    r = 0.01 * (1 + 0.1 * rng.uniform(-1, 1, n_side**3))
+    p = HentzParams(young_de=3e10, stiffness_ratio=kw.pop("stiffness_ratio", 0.25),
+                    tensile_strength=kw.pop("tensile_strength", 1e10), cohesion=kw.pop("cohesion", 1e11),
+                    gamma=gamma, **kw)
+    return build_model(np.ascontiguousarray(x), r, p, density=2500.0)
+
+
+def total_energy(solver, v_before, w_before):
+    """Kinetic energy at t in the form central differences conserve: 1/2 m v(t-dt/2) . v(t+dt/2).
+
+    For a linear system this plus the elastic energy at x(t) is an exact invariant of the leapfrog scheme
+    (the mid-step average would oscillate by O((omega dt)^2) without drifting).
+    """
+    s, m = solver.state, solver.model
+    return float(0.5 * np.sum(m.particle_mass * np.sum(v_before * s.particle_v, axis=1))
+                 + 0.5 * np.sum(m.particle_inertia * np.sum(w_before * s.particle_omega, axis=1)))
+
+
+@pytest.mark.parametrize("rolling", [0.0, 0.3])
+def test_undamped_elastic_block_conserves_energy(rolling):
+    """Central differences conserve energy to O(dt^2) with no drift: max |E - E0| / E0 <= 1e-4 over 1e4 steps."""
+    model = block(rolling_stiffness=rolling)
+    solver = DEMSolver(model, contacts=False, dt_safety=0.3)
+    rng = np.random.default_rng(1)
+    solver.state.particle_v[:] = rng.normal(0, 1e-3, solver.state.particle_v.shape)
+    solver.state.particle_omega[:] = rng.normal(0, 0.1, solver.state.particle_v.shape)
+    energies = []
+    for k in range(10_000):
+        solver.compute_forces()
+        e_el = solver.elastic_energy()          # at x(t), with the shear forces of x(t)
+        v0, w0 = solver.state.particle_v.copy(), solver.state.particle_omega.copy()
+        solver.advance()
+        energies.append(e_el + total_energy(solver, v0, w0))
+    energies = np.array(energies)
+    drift = np.abs(energies - energies[0]).max() / energies[0]
+    assert drift <= 1e-4
+    assert np.all(solver.state.link_state == 0)
+
+
+def test_momentum_conserved_without_external_force():
+    model = block()
+    solver = DEMSolver(model)
+    rng = np.random.default_rng(2)
+    solver.state.particle_v[:] = rng.normal(0, 1e-2, solver.state.particle_v.shape)
+    p0 = (model.particle_mass[:, None] * solver.state.particle_v).sum(axis=0)
+    solver.run(2000)
+    p1 = (model.particle_mass[:, None] * solver.state.particle_v).sum(axis=0)
+    scale = (model.particle_mass[:, None] * np.abs(solver.state.particle_v)).sum()
+    assert_allclose(p1, p0, atol=1e-12 * scale)
+
+
+def test_stable_step_bound_is_below_the_true_critical_step():
+    """The Gershgorin bound (femdem.solver.timestep) never exceeds 2/sqrt(lambda_max(M^-1 K))."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    for rolling in (0.0, 0.5):
+        model = block(rolling_stiffness=rolling)
+        K = link_network_stiffness(model.particle_x0, model.particle_radius, model.link_pairs, model.link_kn,
+                                   model.link_ks, model.link_kr)
+        mdiag = np.column_stack([np.repeat(model.particle_mass[:, None], 3, 1),
+                                 np.repeat(model.particle_inertia[:, None], 3, 1)]).ravel()
+        minv = sp.diags(1.0 / np.sqrt(mdiag))
+        lam = spla.eigsh(minv @ K @ minv, k=1, which="LA", return_eigenvectors=False)[0]
+        true_dt = 2.0 / math.sqrt(lam)
+        solver = DEMSolver(model)
+        assert solver.dt_critical <= true_dt
+        assert solver.dt_critical >= 0.3 * true_dt       # and it is not uselessly pessimistic
+
+
+def test_unlinked_spheres_collide_in_compression_only():
+    """Two unlinked spheres meet head on: they bounce elastically (no tension, momentum and energy kept)."""
+    x = np.array([[0.0, 0.0, 0.0], [0.03, 0.0, 0.0]])
+    r = np.full(2, 0.01)
+    p = HentzParams(young_de=3e10, stiffness_ratio=0.3, tensile_strength=1e6, cohesion=1e6, gamma=1.0)
+    model = build_model(x, r, p, density=2500.0)
+    assert model.n_links == 0
+    solver = DEMSolver(model, dt=1e-7)
+    solver.state.particle_v[0, 0], solver.state.particle_v[1, 0] = 1.0, -1.0
+    min_gap = 1.0
+    for _ in range(200_000):
+        solver.step()
+        gap = solver.state.particle_x[1, 0] - solver.state.particle_x[0, 0] - 0.02
+        min_gap = min(min_gap, gap)
+        if min_gap < 0.0 and gap > 0.005:
+            break
+    assert min_gap < 0.0                                       # they touched
+    assert_allclose(solver.state.particle_v[:, 0], [-1.0, 1.0], rtol=1e-3)
+
+
+def test_results_do_not_depend_on_thread_count():
+    from numba import get_num_threads, set_num_threads
+
+    model = block(n_side=4, tensile_strength=2e6, cohesion=2e6)
+    out = []
+    saved = get_num_threads()
+    try:
+        for threads in (1, saved):
+            set_num_threads(threads)
+            solver = DEMSolver(model)
+            rng = np.random.default_rng(5)
+            solver.state.particle_v[:] = rng.normal(0, 0.5, solver.state.particle_v.shape)
+            solver.run(500)
+            out.append((solver.state.particle_x.copy(), solver.state.link_state.copy()))
+    finally:
+        set_num_threads(saved)
+    assert np.any(out[0][1] != 0)                                # links did break
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+
+
+def test_links_by_interaction_range_on_a_lattice():
+    """Simple cubic lattice, spacing 2R: gamma = 1.01 links the 6 face neighbours (540 links for 6^3 spheres);
+    gamma = 1.5 adds the face diagonals at 2R sqrt(2) (900 more) but not the body diagonals at 2R sqrt(3)."""
+    from femdem.dem.links import create_links, mean_coordination
+
+    g = np.arange(6) * 0.02
+    x = np.ascontiguousarray(np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T)
+    r = np.full(len(x), 0.01)
+    assert len(create_links(x, r, 1.01)[0]) == 540
+    pairs, dist = create_links(x, r, 1.5)
+    assert len(pairs) == 1440
+    assert_allclose(np.unique(np.round(dist / 0.02, 9)), [1.0, math.sqrt(2.0)])
+    assert_allclose(mean_coordination(len(x), len(pairs)), 2 * 1440 / 216)

@@ -1,0 +1,164 @@
+"""Properties of the Hentz link law and the DEM force kernel (closed forms in the docstrings)."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from femdem.dem.laws.hentz import BROKEN, INTACT, HentzParams, normal_envelope, normal_force
+from femdem.dem.model import build_model
+from femdem.dem.simulation import DEMSolver
+from femdem.errors import InputError
+
+KN, FN_MAX, ZETA = 2.0e7, 1.0e3, 4.0       # [N/m], [N], [-]
+U_EL = FN_MAX / KN
+
+
+def two_spheres(distance=0.02, radius=0.01, **kw):
+    x = np.array([[0.0, 0.0, 0.0], [distance, 0.0, 0.0]])
+    r = np.full(2, radius)
+    p = HentzParams(young_de=kw.pop("young_de", 3e10), stiffness_ratio=kw.pop("stiffness_ratio", 0.3),
+                    tensile_strength=kw.pop("tensile_strength", 1e9), cohesion=kw.pop("cohesion", 1e10),
+                    gamma=kw.pop("gamma", 1.2), **kw)
+    return build_model(x, r, p, density=2500.0)
+
+
+def test_zero_force_at_initial_distance():
+    fn, kappa, damage, broken = normal_force(0.0, KN, FN_MAX, ZETA, 0.0)
+    assert fn == 0.0 and damage == 0.0 and not broken
+    model = two_spheres(distance=0.021)   # a link at D > R_a + R_b (gamma > 1)
+    solver = DEMSolver(model)
+    solver.compute_forces()
+    assert model.n_links == 1
+    assert_allclose(solver.force, 0.0, atol=0.0)
+    assert_allclose(solver.torque, 0.0, atol=0.0)
+
+
+def test_elastic_load_unload_returns_to_zero():
+    kappa = 0.0
+    for u in np.concatenate([np.linspace(0, 0.9 * U_EL, 50), np.linspace(0.9 * U_EL, -U_EL, 50), [0.0]]):
+        fn, kappa, damage, broken = normal_force(u, KN, FN_MAX, ZETA, kappa)
+    assert fn == 0.0 and damage == 0.0 and not broken
+
+
+def test_softening_branch_and_secant_unloading():
+    """Past U_el the force follows T (U_rupt - U)/(U_rupt - U_el) (slope -K_n/zeta) and unloads to the origin."""
+    u1 = 2.0 * U_EL
+    fn, kappa, damage, broken = normal_force(u1, KN, FN_MAX, ZETA, 0.0)
+    assert_allclose(fn, FN_MAX - KN / ZETA * (u1 - U_EL), rtol=1e-12)
+    assert_allclose(damage, 1.0 - fn / (KN * u1), rtol=1e-12)
+    fn_half, kappa2, damage2, _ = normal_force(0.5 * u1, KN, FN_MAX, ZETA, kappa)
+    assert kappa2 == kappa and damage2 == damage
+    assert_allclose(fn_half, 0.5 * fn, rtol=1e-12)       # along the damaged secant
+    fn_c, *_ = normal_force(-U_EL, KN, FN_MAX, ZETA, kappa)
+    assert_allclose(fn_c, -KN * U_EL, rtol=1e-12)        # the crack closes: full stiffness in compression
+    _, _, d_end, broken = normal_force(U_EL * (1 + ZETA), KN, FN_MAX, ZETA, kappa)
+    assert broken and d_end == 1.0
+
+
+def test_dissipated_energy_equals_area_under_the_law():
+    """Loading to rupture then unloading dissipates the area of the triangle, 1/2 T U_el (1 + zeta)."""
+    u = np.linspace(0.0, U_EL * (1 + ZETA) * 1.05, 200001)
+    kappa, f = 0.0, np.empty_like(u)
+    for i, ui in enumerate(u):
+        f[i], kappa, _, _ = normal_force(ui, KN, FN_MAX, ZETA, kappa)
+    work = np.trapezoid(f, u)
+    assert_allclose(work, 0.5 * FN_MAX * U_EL * (1 + ZETA), rtol=1e-6)
+    assert_allclose(normal_envelope(U_EL * (1 + ZETA), KN, FN_MAX, ZETA), 0.0, atol=1e-12)
+
+
+def test_action_equals_reaction_and_no_net_moment():
+    """On a strained random block the link forces sum to zero, and so do their moments about the origin."""
+    rng = np.random.default_rng(3)
+    g = np.arange(4) * 0.02
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.normal(0, 5e-4, (64, 3))
+    p = HentzParams(young_de=3e10, stiffness_ratio=0.25, tensile_strength=1e7, cohesion=1e7, gamma=1.6,
+                    rolling_stiffness=0.3)
+    model = build_model(x, np.full(64, 0.01), p, density=2500.0)
+    solver = DEMSolver(model)
+    solver.state.particle_v[:] = rng.normal(0, 0.05, (64, 3))
+    solver.state.particle_omega[:] = rng.normal(0, 5.0, (64, 3))
+    solver.run(50)
+    solver.compute_forces()
+    f, t, xs = solver.force, solver.torque, solver.state.particle_x
+    scale = np.abs(f).max()
+    assert scale > 0
+    assert_allclose(f.sum(axis=0), 0.0, atol=1e-12 * scale * len(f))
+    moment = t.sum(axis=0) + np.cross(xs, f).sum(axis=0)
+    assert_allclose(moment, 0.0, atol=1e-12 * scale * 0.1 * len(f))
+
+
+def test_objectivity_under_rigid_rotation_of_a_pair():
+    """A linked pair spinning rigidly about its centre keeps zero normal and shear force."""
+    model = two_spheres(distance=0.02)
+    solver = DEMSolver(model, contacts=False)
+    w = 50.0                                            # [rad/s] about z
+    s = solver.state
+    s.particle_x[:] -= s.particle_x.mean(axis=0)
+    # leapfrog: velocities at t - dt/2 of the rigid motion, every sphere spinning at w
+    s.particle_omega[:, 2] = w
+    for k in range(4000):
+        c = s.particle_x
+        s.particle_v[:] = np.cross(np.array([0.0, 0.0, w]), c)
+        solver.force[:] = 0.0
+        solver.torque[:] = 0.0
+        solver.link_forces()
+        # move rigidly: exact rotation of the positions by w dt
+        a = w * solver.dt
+        rot = np.array([[math.cos(a), -math.sin(a), 0], [math.sin(a), math.cos(a), 0], [0, 0, 1]])
+        s.particle_x[:] = c @ rot.T
+    turned = w * solver.dt * 4000
+    assert turned > 0.5                                   # the pair has turned by more than 0.5 rad
+    kn = model.link_kn[0]
+    assert np.abs(solver.force).max() < 1e-6 * kn * 0.02   # < 1e-6 of the force of a 100 % strain
+    assert np.linalg.norm(s.link_fs[0]) < 1e-6 * kn * 0.02
+
+
+def test_two_sphere_oscillation_period():
+    """Two equal spheres on one link: relative motion with the reduced mass m/2, T = 2 pi sqrt(m / (2 K_n))."""
+    model = two_spheres(distance=0.02)
+    solver = DEMSolver(model, contacts=False, dt_safety=0.05)
+    m, kn = model.particle_mass[0], model.link_kn[0]
+    period = 2 * math.pi * math.sqrt(m / (2 * kn))
+    v0 = 1e-3
+    solver.state.particle_v[0, 0] = -v0
+    solver.state.particle_v[1, 0] = v0
+    gap, times = [], []
+    for _ in range(int(3.2 * period / solver.dt)):
+        solver.step()
+        gap.append(solver.state.particle_x[1, 0] - solver.state.particle_x[0, 0] - 0.02)
+        times.append(solver.state.time)
+    gap = np.array(gap)
+    up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
+    t_cross = [times[i] - gap[i] * (times[i + 1] - times[i]) / (gap[i + 1] - gap[i]) for i in up]
+    measured = np.diff(t_cross).mean()
+    assert len(t_cross) >= 3
+    assert_allclose(measured, period, rtol=2e-3)
+
+
+def test_shear_mohr_coulomb_limit_and_cohesion_softening():
+    """Sheared at constant normal distance, the force saturates at C0 S and the cohesion then softens to zero."""
+    model = two_spheres(distance=0.02, cohesion=1e6, tensile_strength=1e6, softening=2.0)
+    solver = DEMSolver(model, contacts=False)
+    area = math.pi * 0.01**2
+    s = solver.state
+    s.particle_v[1, 1] = 0.01                 # b slides along y, a held
+    solver.fixed[:] = True
+    solver.v_fixed[1, 1] = 0.01
+    peak = 0.0
+    while s.link_state[0] == INTACT and s.step < 200000:
+        solver.step()
+        s.particle_omega[:] = 0.0             # rotations held, so the slip is all at the contact
+        peak = max(peak, np.linalg.norm(s.link_fs[0]))
+    assert s.link_state[0] == BROKEN
+    assert_allclose(peak, 1e6 * area, rtol=0.02)
+    # cohesion gone after the slip s_f = zeta C0 S / K_s
+    assert_allclose(s.link_slip[0], 2.0 * 1e6 * area / model.link_ks[0], rtol=0.02)
+
+
+def test_parameter_validation():
+    with pytest.raises(InputError, match="gamma = 0.8: must be >= 1"):
+        HentzParams(young_de=1e10, stiffness_ratio=0.2, tensile_strength=1e6, cohesion=1e6, gamma=0.8)
+    with pytest.raises(InputError, match="young_de"):
+        HentzParams(young_de=-1.0, stiffness_ratio=0.2, tensile_strength=1e6, cohesion=1e6)
