@@ -10,6 +10,8 @@ from femdem.fem import (Damping, Fixed, FEState, FEWork, NodalForce, PrescribedV
                         kinetic_energy, node_set, on_plane, stable_time_step, start, step, stiffness_matrix,
                         strain_energy, total_force, trial_displacement)
 
+from femdem.fem.verification import cantilever_frequency, energy_drift, energy_history
+
 from conftest import CONCRETE, distorted_box
 
 
@@ -18,34 +20,14 @@ def _smooth_field(x):
     return 1e-5 * np.stack([np.sin(np.pi * x[:, 0] / L[0]), x[:, 0] ** 2 * x[:, 1], np.cos(x[:, 2] + x[:, 0])], 1)
 
 
-def run_energy(model, state, dt, n_steps):
-    """Time-centred total energy E_n = 1/2 M v(t-dt/2).v(t+dt/2) + 1/2 u.f_int(u) at every step."""
-    work = FEWork.for_model(model)
-    energy = np.empty(n_steps)
-    for k in range(n_steps):
-        v_before = state.node_v.copy()
-        f_int = fe_internal_force(model, state.node_u, np.empty_like(state.node_u), work)
-        e_strain = strain_energy(state.node_u, f_int)
-        step(model, state, dt, work)
-        energy[k] = kinetic_energy(model, v_before, state.node_v) + e_strain
-    return energy
-
-
 @pytest.mark.parametrize("alpha", [False, True], ids=["plain", "alpha-weighted"])
 def test_energy_conserved_undamped(elem_type, alpha):
-    """Linear and undamped, central differences conserve the time-centred energy exactly; the drift over
-    1e4 steps at 0.9 dt_crit on a distorted clamped mesh must stay below 1e-4 (it is ~1e-12)."""
-    mesh = distorted_box(elem_type, counts=(4, 2, 2), amount=0.2, seed=1)
-    node_alpha = 0.2 + 0.8 * mesh.node_x[:, 0] if alpha else None
-    model = build_model(mesh, CONCRETE, node_alpha=node_alpha, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))])
-    state = FEState.zeros(model)
-    state.node_u[:] = _smooth_field(mesh.node_x)
-    state.node_u[model.bc_fixed_dofs // 3, model.bc_fixed_dofs % 3] = 0.0
-    dt = stable_time_step(model, 0.9)
-    energy = run_energy(model, state, dt, 10_000)
-    drift = np.abs(energy - energy[0]).max() / energy[0]
+    """Linear and undamped, central differences conserve the time-centred energy
+    1/2 M v(t-dt/2).v(t+dt/2) + 1/2 u.K u exactly; the drift over 1e4 steps at 0.9 dt_crit on a distorted
+    clamped mesh must stay below 1e-4 (it is ~1e-13: round-off)."""
+    drift = energy_drift(elem_type, alpha, 10_000)
     assert drift <= 1e-4
-    np.testing.assert_allclose(energy, energy[0], rtol=1e-10)
+    np.testing.assert_allclose(drift, 0.0, atol=1e-10)
 
 
 def test_damping_dissipates_monotonically():
@@ -55,7 +37,7 @@ def test_damping_dissipates_monotonically():
         state = FEState.zeros(model)
         state.node_u[:] = _smooth_field(mesh.node_x)
         state.node_u[model.bc_fixed_dofs // 3, model.bc_fixed_dofs % 3] = 0.0
-        e = run_energy(model, state, stable_time_step(model), 2000)
+        e = energy_history(model, state, stable_time_step(model), 2000)
         assert np.all(np.diff(e) <= 1e-12 * e[0])
         assert e[-1] < 0.5 * e[0]
 
@@ -159,36 +141,11 @@ def test_split_step_equals_step():
 
 
 def test_cantilever_first_bending_frequency():
-    """Slender clamped beam (L/h = 20, 80 x 4 x 4 cubes): the first bending frequency, from the free
-    vibration of the explicit run started in the first mode shape, against Euler-Bernoulli
-    omega_1 = 1.8751^2 sqrt(E I / (rho A L^4)) within 2 % (it is 1.4 % stiff: shear locking of the fully
-    integrated hex8 in bending, partly offset by the shear flexibility Euler-Bernoulli neglects)."""
-    L, h = 1.0, 0.05
-    mesh = box_mesh([0, 0, 0], [L, h, h], counts=(80, 4, 4))
-    model = build_model(mesh, CONCRETE, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))])
-    K = stiffness_matrix(model).tocsr()
-    free = np.setdiff1d(np.arange(3 * model.n_nodes), model.bc_fixed_dofs)
-    M = sp.diags(np.repeat(model.node_mass, 3)[free])
-    w2, vec = sla.eigsh(K[free][:, free], k=1, M=M, sigma=0, which="LM")
-    omega_fe = np.sqrt(w2[0])
-    omega_eb = 1.8751040687 ** 2 * np.sqrt(CONCRETE.young * h ** 4 / 12 / (CONCRETE.density * h * h * L ** 4))
-    # explicit run from the first mode shape at rest: the tip displacement first crosses zero at T/4
-    state, work = FEState.zeros(model), FEWork.for_model(model)
-    u = np.zeros(3 * model.n_nodes)
-    u[free] = vec[:, 0] * 1e-4 / np.abs(vec[:, 0]).max()
-    state.node_u[:] = u.reshape(-1, 3)
-    dt = stable_time_step(model)
-    start(model, state, dt, work)
-    tip = node_set(mesh, on_plane(0, L))
-    comp = int(np.argmax(np.abs(state.node_u[tip]).sum(axis=0)))
-    period_guess = 2 * np.pi / omega_fe
-    crossing, prev = None, state.node_u[tip, comp].mean()
-    while crossing is None and state.time < period_guess:
-        step(model, state, dt, work)
-        cur = state.node_u[tip, comp].mean()
-        if np.sign(cur) != np.sign(prev):
-            crossing = state.time - dt * cur / (cur - prev)
-        prev = cur
-    omega_run = 0.5 * np.pi / crossing
-    np.testing.assert_allclose(omega_run, omega_fe, rtol=2e-3)     # explicit run = discrete eigenvalue
-    np.testing.assert_allclose(omega_run, omega_eb, rtol=0.02)     # discrete model = Euler-Bernoulli
+    """Slender clamped beam (L/h = 20, 80 x 4 x 4 cubes): the first bending frequency of the explicit run
+    started in the first mode shape, against Euler-Bernoulli omega_1 = 1.8751^2 sqrt(E I / (rho A L^4)) within
+    2 % (it is 1.4 % stiff: shear locking of the fully integrated hex8 in bending, partly offset by the shear
+    flexibility that Euler-Bernoulli neglects), and against the discrete eigenvalue (time discretisation)."""
+    r = cantilever_frequency()
+    np.testing.assert_allclose(r["omega_run"], r["omega_eigen"], rtol=2e-3)
+    np.testing.assert_allclose(r["omega_run"], r["omega_euler_bernoulli"], rtol=0.02)
+    np.testing.assert_allclose(r["relative_error"], 0.0142, atol=0.001)
