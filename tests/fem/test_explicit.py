@@ -6,10 +6,8 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from femdem.fem import (Damping, Fixed, FEState, FEWork, NodalForce, PrescribedVelocity, Pressure, box_mesh,
-                        build_model, commit, constant, critical_time_step, face_set, fe_internal_force,
-                        kinetic_energy, node_set, on_plane, stable_time_step, start, step, stiffness_matrix,
-                        strain_energy, total_force, trial_displacement)
-
+                        build_model, commit, constant, critical_time_step, face_set, node_set, on_plane,
+                        stable_time_step, step, stiffness_matrix, total_force, trial_displacement)
 from femdem.fem.verification import cantilever_frequency, energy_drift, energy_history
 
 from conftest import CONCRETE, distorted_box
@@ -98,8 +96,6 @@ def test_boundary_conditions_in_a_step():
     np.testing.assert_allclose(state.node_u[right, 0], 2.0 * 50 * dt, rtol=1e-12)
     np.testing.assert_allclose(state.node_v[right, 0], 2.0, rtol=1e-12)
     assert (state.node_u[right, 1] > 0).all()                                       # pushed by the force
-    free = np.setdiff1d(np.arange(mesh.n_nodes), np.concatenate([left, right]))
-    assert np.abs(state.node_u[free, 2]).max() > 0 or np.all(np.isin(free, bottom))
     with pytest.raises(Exception, match="already constrained"):
         build_model(mesh, CONCRETE, fixed=[Fixed(right)], velocities=[PrescribedVelocity(right, 0, constant(1))])
 

@@ -22,7 +22,7 @@ def test_quick_wave_study(tmp_path):
 
 
 def test_free_lateral_faces_use_the_bar_speed(tmp_path):
-    """Free lateral faces, width 0.04 m, rise over 40 elements of 0.02 m (0.8 m, 20 widths): c = sqrt(E/rho)
+    """Free lateral faces, width 0.04 m, rise over 20 elements of 0.02 m (0.4 m, 10 widths): c = sqrt(E/rho)
     within 1 %."""
     summary = fe_wave.run(tmp_path, quick=True, options={"lateral": "free", "rise_elements": "20",
                                                          "length": "2.0"})

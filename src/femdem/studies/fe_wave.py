@@ -99,8 +99,9 @@ def wave_study(outdir: Path, opts: dict) -> dict:
     fixed = []
     if opts["lateral"] == "roller":
         for axis in (1, 2):
-            nodes = fem.node_set(mesh, lambda p, a=axis: (np.abs(p[:, a]) < 1e-9 * b) | (np.abs(p[:, a] - b) < 1e-9 * b))
-            fixed.append(fem.Fixed(nodes, (axis,)))
+            sides = np.concatenate([fem.node_set(mesh, fem.on_plane(axis, 0.0, 1e-9 * b)),
+                                    fem.node_set(mesh, fem.on_plane(axis, b, 1e-9 * b))])
+            fixed.append(fem.Fixed(sides, (axis,)))
         theory = mat.dilatational_speed
         closed_form = "c = sqrt((lambda + 2 mu) / rho)  (rollers: uniaxial strain)"
     else:
@@ -207,7 +208,8 @@ def _plot(path, front_t, front_x, arrival, station_x, theory, rise, slope, inter
 
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     ok = front_x > 0
-    ax.plot(front_t[ok] * 1e3, front_x[ok], ".", ms=3, color="0.6", label="front (v = V/2) along the bar")
+    ax.plot(front_t[ok] * 1e3, front_x[ok], ".", ms=3, color="0.3", zorder=3,
+            label="front (v = V/2) along the bar")
     ax.plot(arrival * 1e3, station_x, "o", mfc="none", label="station arrivals")
     t = np.linspace(0.0, max(arrival.max(), front_t.max() if len(front_t) else 0.0), 50)
     ax.plot(t * 1e3, theory * (t - rise / 2), "-", lw=1, label=f"closed form, c = {theory:.1f} m/s")
