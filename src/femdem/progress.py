@@ -49,24 +49,20 @@ def progress_bar(total: int, description: str, unit: str = "steps") -> Iterator[
     if is_quiet():
         yield _Null()
         return
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                               TimeRemainingColumn)
+    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, SpinnerColumn, TextColumn,
+                               TimeElapsedColumn, TimeRemainingColumn)
     from rich.console import Console
 
-    columns = [
-        TextColumn("[bold]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn(f"{unit}"),
-        TextColumn("{task.fields[sim]}"),
-        TextColumn("[cyan]{task.fields[rate]}"),
-        TimeElapsedColumn(),
-        TextColumn("ETA"),
-        TimeRemainingColumn(),
-    ]
+    if total:
+        columns = [TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn(unit),
+                   TextColumn("{task.fields[sim]}"), TextColumn("[cyan]{task.fields[rate]}"), TimeElapsedColumn(),
+                   TextColumn("ETA"), TimeRemainingColumn()]
+    else:   # open-ended runs (until failure): no bar, no ETA
+        columns = [SpinnerColumn(), TextColumn("[bold]{task.description}"), TextColumn("{task.completed:,.0f} " + unit),
+                   TextColumn("{task.fields[sim]}"), TextColumn("[cyan]{task.fields[rate]}"), TimeElapsedColumn()]
     console = Console(file=sys.stderr)
     with Progress(*columns, console=console, transient=False, refresh_per_second=4) as prog:
-        task = prog.add_task(description, total=total, sim="", rate="")
+        task = prog.add_task(description, total=total or None, sim="", rate="")
         bar = _Bar(prog, task)
         yield _RateBar(bar, prog, task)
 

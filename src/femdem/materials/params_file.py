@@ -11,6 +11,7 @@ Layout (SI units; angles in degrees, as engineers quote them)::
     contact_friction_angle_deg = 30.0
     softening = 5.0                  # zeta [-]
     gamma = 1.5                      # interaction range [-]
+    rolling_stiffness = 0.2          # beta_r of the moment transfer [-] (0: free rotations)
     density = 2400.0                 # concrete density [kg/m^3] (the DE density follows from the packing)
 
     [calibration]                    # informational: targets and achieved values
@@ -30,7 +31,7 @@ from femdem.errors import InputError
 DEM_KEYS = {
     "young_de": float, "stiffness_ratio": float, "tensile_strength": float, "cohesion": float,
     "friction_angle_deg": float, "contact_friction_angle_deg": float, "softening": float, "gamma": float,
-    "density": float,
+    "rolling_stiffness": float, "density": float,
 }
 REQUIRED = ("young_de", "stiffness_ratio", "tensile_strength", "cohesion")
 
@@ -39,9 +40,10 @@ def params_to_dict(params: HentzParams, density: float) -> dict:
     return {
         "young_de": params.young_de, "stiffness_ratio": params.stiffness_ratio,
         "tensile_strength": params.tensile_strength, "cohesion": params.cohesion,
-        "friction_angle_deg": math.degrees(params.friction_angle),
-        "contact_friction_angle_deg": math.degrees(params.contact_friction_angle),
-        "softening": params.softening, "gamma": params.gamma, "density": density,
+        "friction_angle_deg": round(math.degrees(params.friction_angle), 12),
+        "contact_friction_angle_deg": round(math.degrees(params.contact_friction_angle), 12),
+        "softening": params.softening, "gamma": params.gamma, "rolling_stiffness": params.rolling_stiffness,
+        "density": density,
     }
 
 
@@ -57,7 +59,7 @@ def params_from_dict(d: dict, source: str = "params") -> tuple[HentzParams, floa
         if key not in d:
             raise InputError(f"{source}: dem.{key} is missing")
     kwargs = {k: float(d[k]) for k in ("young_de", "stiffness_ratio", "tensile_strength", "cohesion") }
-    for k in ("softening", "gamma"):
+    for k in ("softening", "gamma", "rolling_stiffness"):
         if k in d:
             kwargs[k] = float(d[k])
     for k in ("friction_angle", "contact_friction_angle"):

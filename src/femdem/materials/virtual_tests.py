@@ -102,6 +102,7 @@ class UniaxialResult:
     mode: str
     strain_rate: float
     dt: float
+    dt_critical: float
     strain: np.ndarray
     stress: np.ndarray
     strength: float
@@ -166,7 +167,7 @@ def uniaxial_test(model: DEMModel, spec: Specimen, mode: str, *, strain_rate: fl
     strain_arr, stress_arr = np.array(strains), np.array(stresses)
     window = (0.1, 0.4) if mode == "tension" else (0.02, 0.10)
     young, nu = _elastic_window(strain_arr, stress_arr, peak_at, interior, x_int0, sign, window)
-    return UniaxialResult(mode=mode, strain_rate=strain_rate, dt=dt, strain=strain_arr, stress=stress_arr,
+    return UniaxialResult(mode=mode, strain_rate=strain_rate, dt=dt, dt_critical=solver.dt_critical, strain=strain_arr, stress=stress_arr,
                           strength=peak, peak_strain=float(abs(strain_arr[peak_at])), young_modulus=young,
                           poisson_ratio=nu, steps=step, peak_damage=peak_damage, peak_x=peak_x,
                           final_damage=solver.link_damage(), final_x=s.particle_x.copy())

@@ -28,11 +28,12 @@ from femdem.materials.virtual_tests import make_specimen, uniaxial_test
 DESCRIPTION = "quasi-static uniaxial tension and compression of a DEM specimen: E, nu, f_t, f_c"
 
 # Default micro parameters: the output of
-#   femdem calibrate --young 34e9 --poisson 0.2 --tensile-strength 3.2e6 --compressive-strength 38e6
-# on the default specimen (see docs/calibration.md); they are inputs, not results.
-DEFAULT_PARAMS = HentzParams(young_de=4.4e10, stiffness_ratio=0.2, tensile_strength=2.2e6, cohesion=2.2e7,
+#   femdem calibrate --young 34e9 --poisson 0.2 --tensile-strength 3.2e6 --compressive-strength 38e6 --out p.toml
+# on the default (full) specimen, a C30/37-like concrete (see docs/calibration.md); they are inputs, not results.
+DEFAULT_PARAMS = HentzParams(young_de=29133321160.91642, stiffness_ratio=0.18908419002701904,
+                             tensile_strength=2300707.168488098, cohesion=5834416.209931563,
                              friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
-                             softening=5.0, gamma=1.5)
+                             softening=5.0, gamma=1.5, rolling_stiffness=0.2)
 DEFAULT_DENSITY = 2400.0
 
 FULL = {"size": (0.05, 0.05, 0.10), "radius": 2.1e-3, "spread": 0.3, "seed": 1}
@@ -138,7 +139,7 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
         "mean_coordination": model.coordination,
         "gamma": params.gamma,
         "dt": ten.dt,
-        "dt_critical_bound": ten.dt / 0.8,
+        "dt_critical_bound": ten.dt_critical,
         "steps_tension": ten.steps,
         "steps_compression": com.steps,
         "specimen_size": (hi - lo).tolist(),
@@ -146,7 +147,8 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
                    "tensile_strength": params.tensile_strength, "cohesion": params.cohesion,
                    "friction_angle_deg": math.degrees(params.friction_angle),
                    "contact_friction_angle_deg": math.degrees(params.contact_friction_angle),
-                   "softening": params.softening, "gamma": params.gamma, "density": density},
+                   "softening": params.softening, "gamma": params.gamma,
+                   "rolling_stiffness": params.rolling_stiffness, "density": density},
     }
     if rate_check:
         with progress_bar(0, "tension at half rate") as bar:

@@ -1,0 +1,90 @@
+"""CLI surface: commands listed, one-line errors with exit status 2, nothing written on bad input."""
+
+import subprocess
+import sys
+
+import pytest
+
+from femdem.cli import main
+
+
+def run_cli(*args):
+    proc = subprocess.run([sys.executable, "-m", "femdem.cli", *args], capture_output=True, text=True)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def test_help_lists_every_command():
+    rc, out, _ = run_cli("--help")
+    assert rc == 0
+    for cmd in ("demo", "study", "calibrate", "pack", "bench"):
+        assert cmd in out
+    rc, out, _ = run_cli("study", "--help")
+    assert "uniaxial" in out
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--poisson", "0.6"], "--poisson = 0.6: must be in [0, 0.5)"),
+    (["--young", "-3e10"], "--young = -3e+10: must be > 0"),
+    (["--tensile-strength", "0"], "--tensile-strength = 0: must be > 0"),
+    (["--gamma", "0.8"], "--gamma = 0.8: must be >= 1"),
+    (["--compressive-strength", "1e6"], "must be > the tensile strength"),
+    (["--pack", "/nonexistent/pack.txt"], "packing file not found"),
+])
+def test_calibrate_bad_input(tmp_path, capsys, args, message):
+    base = {"--young": "34e9", "--poisson": "0.2", "--tensile-strength": "3.2e6", "--compressive-strength": "38e6"}
+    base.update(zip(args[::2], args[1::2]))
+    argv = ["calibrate", "--quiet", "--out", str(tmp_path / "p.toml")] + [f"{k}={v}" for k, v in base.items()]
+    rc = main(argv)
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert message in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "p.toml").exists()
+
+
+@pytest.mark.parametrize("content, message", [
+    ("0 0 0 0.01\n0.1 0 0 abc\n", "'abc' is not a number"),
+    ("0 0 0\n", "expected 4 columns"),
+    ("0 0 0 nan\n", "non-finite"),
+    ("# only a comment\n", "holds no sphere"),
+    ("0 0 0 -0.01\n", "must be > 0"),
+    ("0 0 0 0.01\n0.001 0 0 0.01\n", "overlap"),
+])
+def test_bad_packing_file(tmp_path, content, message):
+    pack = tmp_path / "pack.txt"
+    pack.write_text(content)
+    out = tmp_path / "study"
+    rc, _, err = run_cli("study", "uniaxial", "--quick", "--quiet", "--pack", str(pack), "--out", str(out))
+    assert rc == 2
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert "Traceback" not in err
+    assert not out.exists()
+
+
+def test_unknown_study_option_suggests(tmp_path, capsys):
+    rc = main(["study", "uniaxial", "--quick", "--quiet", "--set", "tension_rat=0.1", "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "did you mean 'tension_rate'" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_failed_run_keeps_previous_results(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "summary.json").write_text("{}")
+    rc = main(["study", "uniaxial", "--quick", "--quiet", "--set", "bogus=1", "--out", str(out)])
+    assert rc == 2
+    assert (out / "summary.json").read_text() == "{}"
+    assert not [p for p in tmp_path.iterdir() if p.name.startswith(".o.tmp")]
+
+
+def test_params_file_errors(tmp_path, capsys):
+    bad = tmp_path / "p.toml"
+    bad.write_text("[dem]\nyoung_de = 3e10\nstiffnes_ratio = 0.2\n")
+    rc = main(["study", "uniaxial", "--quick", "--quiet", "--params", str(bad), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "unknown key dem.stiffnes_ratio (did you mean 'stiffness_ratio'?)" in err
+    bad.write_text("[dem\n")
+    rc = main(["study", "uniaxial", "--quick", "--quiet", "--params", str(bad), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "malformed TOML" in err and len(err.strip().splitlines()) == 1
