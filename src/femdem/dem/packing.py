@@ -4,7 +4,7 @@ Algorithm (collective rearrangement by energy minimisation, after Jodrey & Tory 
 Mościński & Bargieł 1989, with the FIRE minimiser of Bitzek et al. 2006, doi:10.1103/PhysRevLett.97.170201):
 
 1. choose the count ``n = phi * V_eff / <4/3 pi r^3>`` from the target solid fraction ``phi`` and the
-   region volume eroded by `wall_depth_factor` mean radii (the wall layer is looser than the bulk);
+   region volume eroded by 0.42 mean radii (the wall layer is looser than the bulk; see `expected_count`);
 2. draw radii uniform in ``[R (1 - S), R (1 + S)]`` and centres uniform where each sphere fits in the region
    (``numpy.random.default_rng(seed)``, radii first, then centres);
 3. shrink every radius by a common factor ``s0`` (solid fraction `start_fraction`), then grow ``s`` linearly
@@ -12,7 +12,8 @@ Mościński & Bargieł 1989, with the FIRE minimiser of Bitzek et al. 2006, doi:
    ``E = 1/2 sum_pairs delta_ab^2 + 1/2 sum_walls delta_aw^2`` (``delta`` = overlap depth, unit mass and
    stiffness) — the growth is isotropic, so the structure is;
 4. keep minimising at ``s = 1`` until the largest overlap is below `overlap_tolerance` times the smaller
-   radius (or `max_steps`);
+   radius (or `max_steps`); if the largest overlap stalls (the region is jammed: too small or oddly shaped
+   for the estimated count), drop the 0.5 % most overlapped spheres and go on (``info["removed"]``);
 5. project any sphere that still pokes through a wall back inside (exact containment).
 
 Neighbours come from a Verlet list (`femdem.dem.neighbours.find_pairs` with a skin), rebuilt when the
@@ -245,7 +246,7 @@ def pack_region(region: Region, radius: float, spread: float, seed: int = 0, *,
 
     Parameters
     ----------
-    region : Region (`Box`, `Cylinder`, `Sphere`, or any object with ``signed_distance`` and ``bounds``)
+    region : Region (`Box`, `Cylinder`, `Sphere`, or a `Region` subclass with ``signed_distance`` and ``bounds``)
     radius : mean radius R [m], > 0
     spread : relative spread S, radii uniform in ``[R (1 - S), R (1 + S)]``, 0 <= S < 1
     seed : seed of ``numpy.random.default_rng``; the packing is a deterministic function of all arguments
@@ -253,7 +254,8 @@ def pack_region(region: Region, radius: float, spread: float, seed: int = 0, *,
     overlap_tolerance : the final minimisation stops when every overlap is below this times the smaller radius
     start_fraction : solid fraction at which growth starts
     growth_steps : FIRE steps over which radii grow to their final size
-    max_steps : cap on all FIRE steps (the packing is returned with its stats even if the cap is reached)
+    max_steps : cap on all FIRE steps (the packing is returned with its stats even if the cap is reached;
+        then ``stats.max_overlap`` exceeds `overlap_tolerance`)
     progress : show a progress bar (`femdem.progress`)
 
     Returns
@@ -262,6 +264,11 @@ def pack_region(region: Region, radius: float, spread: float, seed: int = 0, *,
     """
     n = validate_parameters(region, radius, spread, target_fraction=target_fraction, max_spheres=max_spheres,
                             names=names)
+    if not (0.0 < overlap_tolerance <= 0.05):
+        raise InputError(f"overlap_tolerance = {overlap_tolerance:g}: must be in (0, 0.05]")
+    if not (0.0 < start_fraction <= target_fraction) or growth_steps < 0 or max_steps < 1:
+        raise InputError(f"start_fraction = {start_fraction:g}, growth_steps = {growth_steps}, max_steps = "
+                         f"{max_steps}: need 0 < start_fraction <= target_fraction, growth_steps >= 0, max_steps >= 1")
     rng = np.random.default_rng(seed)
     r_final = rng.uniform(radius * (1.0 - spread), radius * (1.0 + spread), n) if spread > 0 else np.full(n, radius)
     x = _random_centres(region, r_final, rng)

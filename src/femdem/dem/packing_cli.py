@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -141,4 +142,7 @@ def _pack(args, region, out: Path, region_label: str, description: str) -> int:
     print(f"seconds                  {seconds:.2f}  ({packing.info['steps']} FIRE steps, "
           f"{packing.info['removed']} spheres removed to unjam)")
     print(f"wrote {out}")
+    if s.max_overlap > args.tolerance:
+        print(f"femdem: warning: max overlap {s.max_overlap:.2e} > --tolerance {args.tolerance:g} after "
+              f"{packing.info['steps']} steps", file=sys.stderr)
     return 0
