@@ -1,0 +1,303 @@
+"""``femdem bench dem``: ns per interaction-step of the explicit DEM step on a packing file.
+
+The packing is read, cohesive links are created with the interaction range gamma, and the spheres get a
+small non-uniform velocity field (a seeded random velocity and spin per sphere, see `strain_field`) so that
+every link is strained in tension/compression, shear and twist from the first step. The timed loop is
+`femdem.dem.simulation.DEMSolver.step` (link forces, contact forces, gather, leapfrog, Verlet-list check and
+rebuilds), in ``--repeats`` batches of ``--steps`` steps; the best batch is reported (the least disturbed by
+other load on the machine) together with the median. Numba compilation (or loading from its cache) is done
+first on a small model cut from the same packing and reported apart (``compile_seconds``), and so are the
+link creation (cell-list neighbour search, ``link_search_seconds``) and one breakdown batch that times each
+term of the step on its own (``breakdown_ns_per_interaction_step``).
+
+The default parameters are concrete-like (E_DE = 30 GPa, alpha = 0.2, t = 3 MPa, C_0 = 10 MPa) and the
+velocity amplitude (0.05 m/s) keeps the largest link force near a tenth of the tensile limit, so no link breaks:
+``links_broken`` says so after the run. Memory is reported two ways: the bytes of the arrays the solver holds
+per sphere and per link (exact, by array length), and the peak resident-memory increase of building the model
+and running it (Linux VmHWM, reset after the packing is read).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import time
+
+import numpy as np
+from numba import njit, prange
+
+from femdem.errors import require
+
+DESCRIPTION = "ns per interaction-step of the explicit DEM step (links by gamma, strained) on a packing file"
+
+CONCRETE = dict(young_de=3e10, stiffness_ratio=0.2, tensile_strength=3e6, cohesion=1e7,
+                friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0), softening=5.0)
+DENSITY = 2500.0          # kg/m^3, the same in the YADE side-by-side script
+
+
+def add_arguments(p) -> None:
+    p.add_argument("--pack", required=True, metavar="FILE", help="packing file ('x y z r' lines) [m]")
+    p.add_argument("--gamma", type=float, default=1.5, help="interaction range of the links (default 1.5)")
+    p.add_argument("--steps", type=int, default=100, help="steps per timed batch (default 100)")
+    p.add_argument("--repeats", type=int, default=3, help="timed batches; the best is reported (default 3)")
+    p.add_argument("--threads", type=int, default=None,
+                   help="Numba threads (default NUMBA_NUM_THREADS, i.e. all cores unless set)")
+    p.add_argument("--velocity", type=float, default=0.05, metavar="V",
+                   help="amplitude of the random sphere velocities [m/s] (default 0.05)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the velocity field (default 0)")
+    p.add_argument("--no-contacts", action="store_true", help="no contact detection during the run")
+    p.add_argument("--no-breakdown", action="store_true", help="skip the per-term breakdown batch")
+    p.add_argument("--bandwidth", action="store_true",
+                   help="also measure the memory bandwidth (STREAM triad) and the kernel's distance to it")
+
+
+def strain_field(particle_x: np.ndarray, particle_radius: np.ndarray, amplitude: float, seed: int = 0):
+    """Velocities and spins that strain every link: independent N(0, amplitude^2) components per sphere
+    [m/s], spins of the same amplitude over the radius [rad/s]. Random rather than affine so that the
+    strain stays bounded (it oscillates) however long the run."""
+    rng = np.random.default_rng(seed)
+    n = particle_x.shape[0]
+    v = amplitude * rng.standard_normal((n, 3))
+    omega = amplitude * rng.standard_normal((n, 3)) / particle_radius[:, None]
+    return v, omega
+
+
+def _set_threads(threads: int | None) -> int:
+    # OpenMP threads that spin while they wait (libgomp's default) lose several times over on a machine whose
+    # cores are shared with other jobs; passive waiting costs nothing measurable on an idle one. This only
+    # acts if the omp layer has not started yet in this process, and never overrides the user's setting.
+    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    import numba
+
+    limit = numba.config.NUMBA_NUM_THREADS
+    threads = limit if threads is None else threads
+    require(1 <= threads <= limit, f"--threads = {threads}: must be in 1..{limit} (NUMBA_NUM_THREADS)")
+    numba.set_num_threads(threads)
+    return threads
+
+
+def _make_solver(x, r, gamma: float, velocity: float, seed: int, contacts: bool):
+    from femdem.dem.laws.hentz import HentzParams
+    from femdem.dem.model import build_model
+    from femdem.dem.simulation import DEMSolver
+
+    params = HentzParams(gamma=gamma, **CONCRETE)
+    t0 = time.perf_counter()
+    model = build_model(x, r, params, density=DENSITY)
+    link_s = time.perf_counter() - t0
+    solver = DEMSolver(model, dt_safety=0.8, damping=0.0, contacts=contacts)
+    v, omega = strain_field(x, r, velocity, seed)
+    solver.state.particle_v[:] = v
+    solver.state.particle_omega[:] = omega
+    return solver, link_s
+
+
+def _rss_bytes(field: str) -> int | None:
+    try:
+        with open("/proc/self/status") as f:
+            for line in f:
+                if line.startswith(field + ":"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return None
+
+
+def _reset_peak_rss() -> bool:
+    try:
+        with open("/proc/self/clear_refs", "w") as f:
+            f.write("5")
+        return True
+    except OSError:
+        return False
+
+
+def held_bytes(solver) -> dict:
+    """Bytes of the arrays held by model, state, solver buffers and contact set, split by entity (an array
+    whose length is n or n + 1 counts per sphere, m or 2 m per link, anything else apart)."""
+    n, m = solver.model.n_particles, solver.model.n_links
+    c = solver.contacts
+    arrays = [v for v in vars(solver.model).values() if isinstance(v, np.ndarray)]
+    arrays += [v for v in vars(solver.state).values() if isinstance(v, np.ndarray)]
+    arrays += [v for v in vars(solver).values() if isinstance(v, np.ndarray)]
+    arrays += [v for v in vars(c).values() if isinstance(v, np.ndarray)]
+    out = {"sphere": 0, "link": 0, "contact": 0, "other": 0}
+    seen = set()
+    for a in arrays:
+        if id(a) in seen or a.size == 0:
+            continue
+        seen.add(id(a))
+        length = a.shape[0]
+        if length in (n, n + 1):
+            out["sphere"] += a.nbytes
+        elif length in (m, 2 * m):
+            out["link"] += a.nbytes
+        elif c.n and length in (c.n, 2 * c.n):
+            out["contact"] += a.nbytes
+        else:
+            out["other"] += a.nbytes
+    return out
+
+
+def _checksum(solver) -> str:
+    s = solver.state
+    h = hashlib.sha256()
+    for a in (s.particle_x, s.particle_v, s.particle_omega, s.link_fs, s.link_kappa):
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _breakdown(solver, steps: int) -> dict:
+    """Seconds spent in each term of `DEMSolver.step` over `steps` steps (same order as step())."""
+    t = {"links": 0.0, "contacts": 0.0, "integrate": 0.0, "contact_detection": 0.0}
+    clock = time.perf_counter
+    for _ in range(steps):
+        t0 = clock()
+        solver.force[:] = solver.external_force
+        solver.torque[:] = 0.0
+        solver.link_forces()
+        t1 = clock()
+        solver.contact_forces()
+        t2 = clock()
+        solver.advance()
+        t3 = clock()
+        solver.update_contacts()
+        t4 = clock()
+        t["links"] += t1 - t0
+        t["contacts"] += t2 - t1
+        t["integrate"] += t3 - t2
+        t["contact_detection"] += t4 - t3
+    return t
+
+
+def bytes_per_interaction_step(n_particles: int, n_links: int) -> dict:
+    """Bytes the DEM step must move to and from memory per link-step, counted from the kernels (intact
+    links, no moment transfer, no contacts), assuming every array streams once per kernel and the particle
+    rows gathered through a link (x, v, omega, radius of b) come from cache. See docs/benchmarks.md ## DEM.
+
+    interaction_forces, per link: read pairs 16, d0 kn ks fn_max coh0 weight 48, state 1, kappa slip 16,
+    fs normal 48 = 129 B; write kappa 8, fs normal 48, out_force out_cross 48 = 104 B (+48 B write-allocate).
+    gather_forces, per link: two CSR entries 16 and the link's force and cross vectors read from each side
+    2 x 48 = 112 B. Per sphere: step reset (force, torque, external) 72, gather (start, radius, force and
+    torque read and written) 112, leapfrog (mass, inertia, force, torque, fixed, v_fixed, x v omega theta
+    read and written) 283, Verlet check (x, x_build, scratch) 56 = 523 B.
+    """
+    per_link = 129 + 104 + 112
+    per_link_wa = per_link + 48
+    per_sphere = 72 + 112 + 283 + 56
+    m = max(n_links, 1)
+    return {"per_link": per_link, "per_sphere": per_sphere,
+            "per_link_step": per_link + per_sphere * n_particles / m,
+            "per_link_step_write_allocate": per_link_wa + per_sphere * n_particles / m}
+
+
+@njit(parallel=True, cache=True)
+def triad(a, b, c, s):
+    """STREAM triad a[i] = b[i] + s c[i]."""
+    for i in prange(a.shape[0]):
+        a[i] = b[i] + s * c[i]
+
+
+def triad_bandwidth(n_bytes: int = 3 * 2**28, repeats: int = 5) -> dict:
+    """STREAM triad a = b + s c on three float64 arrays of n_bytes in all (default 768 MiB, >> any cache),
+    with the current Numba thread count; returns GB/s (1e9 B/s) counting 24 B per element (no write-allocate,
+    as STREAM) and 32 B per element (with it), best of `repeats`."""
+    n = n_bytes // 24
+    b = np.full(n, 1.0)
+    c = np.full(n, 2.0)
+    a = np.zeros(n)
+    triad(a, b, c, 3.0)
+    best = math.inf
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        triad(a, b, c, 3.0)
+        best = min(best, time.perf_counter() - t0)
+    return {"triad_gb_s": 24.0 * n / best / 1e9, "triad_gb_s_write_allocate": 32.0 * n / best / 1e9,
+            "triad_array_mib": 8 * n / 2**20}
+
+
+def run(args) -> dict:
+    import numba
+
+    from femdem.io.packing_file import read_packing
+
+    require(args.steps >= 1, f"--steps = {args.steps}: must be >= 1")
+    require(args.repeats >= 1, f"--repeats = {args.repeats}: must be >= 1")
+    require(args.gamma >= 1.0, f"--gamma = {args.gamma:g}: must be >= 1")
+    require(args.velocity >= 0.0 and math.isfinite(args.velocity), f"--velocity = {args.velocity:g}: must be >= 0")
+    threads = _set_threads(args.threads)
+    contacts = not args.no_contacts
+    x, r = read_packing(args.pack)
+    require(x.shape[0] >= 2, f"{args.pack}: the bench needs at least 2 spheres")
+
+    # compile (or load from the cache) every kernel of the step on a small model cut from the packing
+    t0 = time.perf_counter()
+    k = min(x.shape[0], 500)
+    small, _ = _make_solver(x[:k], r[:k], args.gamma, args.velocity, args.seed, contacts)
+    small.run(2)
+    small._build_contacts(small.contacts)
+    compile_s = time.perf_counter() - t0
+    del small
+
+    rss_before = _rss_bytes("VmRSS")
+    peak_ok = _reset_peak_rss()
+    solver, link_s = _make_solver(x, r, args.gamma, args.velocity, args.seed, contacts)
+    model = solver.model
+    n, m = model.n_particles, model.n_links
+    solver.step()                                   # first step outside the timing (first touch of buffers)
+    batches = []
+    rebuilds = 0
+    for _ in range(args.repeats):
+        before = solver.contacts
+        t0 = time.perf_counter()
+        for _ in range(args.steps):
+            solver.step()
+        batches.append(time.perf_counter() - t0)
+        rebuilds += solver.contacts is not before
+    n_contacts = solver.contacts.n
+    interactions = m + n_contacts
+    best = min(batches)
+    out = {
+        "spheres": n, "interactions": interactions, "steps": args.steps, "seconds": best,
+        "ns_per_interaction_step": best / (args.steps * interactions) * 1e9,
+        "ns_per_interaction_step_median": float(np.median(batches)) / (args.steps * interactions) * 1e9,
+        "seconds_per_step": best / args.steps,
+        "seconds_batches": batches, "repeats": args.repeats,
+        "links": m, "contacts": n_contacts, "coordination": model.coordination, "gamma": args.gamma,
+        "threads": threads, "threading_layer": numba.threading_layer(),
+        "dt": solver.dt, "compile_seconds": compile_s, "link_search_seconds": link_s,
+        "contact_rebuild_batches": rebuilds,
+    }
+    if not args.no_breakdown:
+        parts = _breakdown(solver, args.steps)
+        out["breakdown_ns_per_interaction_step"] = {key: s / (args.steps * interactions) * 1e9
+                                                    for key, s in parts.items()}
+        total = sum(parts.values())
+        out["contact_detection_share"] = parts["contact_detection"] / total if total > 0 else 0.0
+    held = held_bytes(solver)
+    out["bytes_per_sphere"] = held["sphere"] / n
+    out["bytes_per_link"] = held["link"] / max(m, 1)
+    out["bytes_other"] = held["other"] + held["contact"]
+    peak = _rss_bytes("VmHWM")
+    if peak_ok and peak is not None and rss_before is not None:
+        out["peak_rss_increase_bytes"] = peak - rss_before
+        # the held arrays split by entity sizes the transient peak per sphere and per link in proportion
+        out["peak_rss_per_sphere_plus_link"] = (peak - rss_before) / (n + m)
+    state = solver.state
+    out["links_broken"] = int(np.count_nonzero(state.link_state))
+    fs_mag = np.linalg.norm(state.link_fs, axis=1)
+    out["links_strained_fraction"] = float(np.mean(fs_mag > 0.0)) if m else 0.0
+    out["max_link_force_over_limit"] = (float(np.max(np.linalg.norm(solver._link_force, axis=1)
+                                                     / model.link_fn_max)) if m else 0.0)
+    out["checksum"] = _checksum(solver)
+    if args.bandwidth:
+        bw = triad_bandwidth()
+        cost = bytes_per_interaction_step(n, m)
+        bound_ns = cost["per_link_step"] / (bw["triad_gb_s"] * 1e9) * 1e9
+        out.update(bw)
+        out["bytes_per_interaction_step"] = cost["per_link_step"]
+        out["bandwidth_bound_ns_per_interaction_step"] = bound_ns
+        out["bound_ratio"] = out["ns_per_interaction_step"] / bound_ns
+    out["load_average"] = os.getloadavg()[0]
+    return out
