@@ -40,6 +40,7 @@ class CalibrationResult:
     targets: Concrete
     achieved: dict
     history: list
+    converged: bool
 
     def table(self) -> list[tuple[str, float, float, float]]:
         """(name, target, achieved, relative error) rows."""
@@ -97,6 +98,7 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
     t = 0.7 * targets.tensile_strength
     history = []
     best_ratio = 0.0
+    converged = False
     for it in range(max_iter):
         p = replace(p, tensile_strength=t, cohesion=q * t)
         ten, com = run_pair(with_params(model, p), spec, progress=progress)
@@ -112,6 +114,7 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
         log(f"  E = {com.young_modulus:.4g} Pa ({100 * err_e:+.2f} %), nu = {com.poisson_ratio:.4f} "
             f"({100 * err_nu:+.2f} %)")
         if abs(err_t) < tol and abs(err_c) < tol and abs(err_e) < tol and abs(err_nu) < tol:
+            converged = True
             break
         if abs(err_e) >= tol or abs(err_nu) >= tol:
             # the quasi-static test measures slightly other elastic values than the static solve (finite strain
@@ -138,4 +141,4 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
         t, q = t_new, q_new
     achieved = {"young_modulus": com.young_modulus, "poisson_ratio": com.poisson_ratio,
                 "tensile_strength": ten.strength, "compressive_strength": com.strength}
-    return CalibrationResult(params=p, targets=targets, achieved=achieved, history=history)
+    return CalibrationResult(params=p, targets=targets, achieved=achieved, history=history, converged=converged)

@@ -66,10 +66,13 @@ def run(args) -> int:
     print(f"{'':22s}{'target':>14s}{'achieved':>14s}{'error':>9s}")
     for name, target, achieved, err in result.table():
         print(f"{name:22s}{target:14.5g}{achieved:14.5g}{100 * err:8.2f}%")
-    print(f"calibration: {seconds:.1f} s")
+    print(f"calibration: {seconds:.1f} s, {len(result.history)} tension/compression pairs")
+    if not result.converged:
+        print(f"warning: not within 2 % of every target after {len(result.history)} iterations; the values "
+              "above are the last iterate", file=sys.stderr)
     info = {f"target_{k}": v for k, v, _, _ in result.table()}
     info.update({f"achieved_{k}": a for k, _, a, _ in result.table()})
-    info.update({"n_particles": model.n_particles, "seconds": seconds,
+    info.update({"n_particles": model.n_particles, "seconds": seconds, "converged": result.converged,
                  "pack": str(args.pack) if args.pack else ("default quick" if args.quick else "default")})
     write_params(out, result.params, targets.density, calibration=info,
                  comment="femdem micro parameters (femdem calibrate); SI units, angles in degrees")

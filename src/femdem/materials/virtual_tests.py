@@ -1,9 +1,10 @@
 """Simulated laboratory tests on a DEM specimen: static elastic, quasi-static uniaxial tension and compression.
 
 Set-up (after YADE's uniax.py, see physics-notes §2.6): the specimen axis is z; the spheres of the first layer at
-each end form the platens, moved along z with prescribed velocities ±v/2 (v = strain rate x length) and free
-across (frictionless platens); every other sphere starts from the matching affine velocity field so that no
-shock is sent into the specimen. Cundall local damping keeps the test quasi-static.
+each end form the platens, moved along z with prescribed velocities strain_rate x (z - z_mid) and free
+across (frictionless platens); every sphere starts with the velocity of the static elastic solution for that
+strain rate (`elastic_mode`), so that no shock is sent into the specimen and it is in lateral equilibrium from the
+first step. Cundall local damping keeps the test quasi-static.
 
     stress  sigma = (F_bot,z - F_top,z) / (2 A)     (F_*: link and contact forces on the platen spheres, z
                                                     component; tension positive; A the nominal cross-section)
@@ -66,18 +67,21 @@ def _strain_slopes(x0: np.ndarray, du: np.ndarray) -> np.ndarray:
     return np.array([np.polyfit(x0[:, k], du[:, k], 1)[0] for k in range(3)])
 
 
-def elastic_static(model: DEMModel, spec: Specimen, strain: float = 1e-5) -> tuple[float, float]:
-    """E and nu of the intact link network by one linear static solve (no dynamics, no damage).
+def elastic_mode(model: DEMModel, spec: Specimen) -> tuple[float, float, np.ndarray]:
+    """Static elastic response to a unit axial strain: (E, nu, u) with u (n, 6) the displacement and rotation
+    of every sphere per unit strain. One sparse linear solve of the intact link network (no dynamics).
 
-    The platens take u_z = ±strain L/2 and are free across; a weak spring (1e-10 of the mean diagonal) on every
-    DOF removes the rigid modes across the axis.
+    The platen spheres take u_z = (z - z_mid) (the same field the quasi-static test prescribes) and are free
+    across; a weak spring (1e-10 of the mean diagonal) on every DOF removes the rigid modes across the axis.
     """
     x = model.particle_x0
     K = link_network_stiffness(x, model.particle_radius, model.link_pairs, model.link_kn, model.link_ks,
                                model.link_kr).tocsc()
     N = K.shape[0]
-    fixed = np.concatenate([6 * spec.bottom + 2, 6 * spec.top + 2])
-    u_fixed = np.concatenate([np.full(len(spec.bottom), -0.5), np.full(len(spec.top), 0.5)]) * strain * spec.length
+    zmid = 0.5 * (x[spec.top, 2].mean() + x[spec.bottom, 2].mean())
+    platens = np.concatenate([spec.bottom, spec.top])
+    fixed = 6 * platens + 2
+    u_fixed = x[platens, 2] - zmid
     free = np.setdiff1d(np.arange(N), fixed)
     reg = 1e-10 * float(K.diagonal().mean())
     Kff = (K[free][:, free] + reg * sp.identity(len(free), format="csc")).tocsc()
@@ -86,13 +90,16 @@ def elastic_static(model: DEMModel, spec: Specimen, strain: float = 1e-5) -> tup
     u[fixed] = u_fixed
     u[free] = spla.spsolve(Kff, rhs)
     f = K @ u
-    f_top = f[6 * spec.top + 2].sum()
-    f_bot = f[6 * spec.bottom + 2].sum()
-    stress = 0.5 * (f_top - f_bot) / spec.area
-    young = stress / strain
-    disp = u.reshape(-1, 6)[:, :3]
-    e = _strain_slopes(x[spec.interior], disp[spec.interior])
-    return float(young), float(-0.5 * (e[0] + e[1]) / e[2])
+    stress = 0.5 * (f[6 * spec.top + 2].sum() - f[6 * spec.bottom + 2].sum()) / spec.area
+    u = u.reshape(-1, 6)
+    e = _strain_slopes(x[spec.interior], u[spec.interior, :3])
+    return float(stress), float(-0.5 * (e[0] + e[1]) / e[2]), u
+
+
+def elastic_static(model: DEMModel, spec: Specimen) -> tuple[float, float]:
+    """E and nu of the intact link network by one linear static solve (see `elastic_mode`)."""
+    young, nu, _ = elastic_mode(model, spec)
+    return young, nu
 
 
 @dataclass
@@ -133,7 +140,11 @@ def uniaxial_test(model: DEMModel, spec: Specimen, mode: str, *, strain_rate: fl
     z = s.particle_x[:, 2]
     zmid = 0.5 * (z[spec.top].mean() + z[spec.bottom].mean())
     rate = sign * strain_rate
-    s.particle_v[:, 2] = rate * (z - zmid)
+    # start from the velocity of the static elastic mode: the specimen is in equilibrium from the first step,
+    # laterally too (with a small K_s/K_n lateral waves are slow and an axial-only start would lag)
+    _, _, u_mode = elastic_mode(model, spec)
+    s.particle_v[:] = rate * u_mode[:, :3]
+    s.particle_omega[:] = rate * u_mode[:, 3:]
     for group in (spec.bottom, spec.top):
         solver.fixed[group, 2] = True
         solver.v_fixed[group, 2] = rate * (z[group] - zmid)
