@@ -1,0 +1,218 @@
+"""Case → parts: the packing or mesh, the law and material, the supports and the one global time step.
+
+`build(loaded, checkpoint=None)` returns a `Built` with the parts (`femdem.solver.parts`) and the time step. With a
+checkpoint, the DEM packing comes from the checkpoint (so the links, the stable step and the contact search are
+rebuilt identically, which makes a restart bitwise) and the time-varying state is restored from it.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from femdem.case.load import LoadedCase, fmt_value
+from femdem.case.schema import AXES, Region
+from femdem.errors import InputError
+from femdem.solver.parts import DEMPart, FEPart, HeldSet
+
+
+@dataclass
+class Built:
+    parts: list
+    dt: float
+    dt_critical: float
+    info: dict = field(default_factory=dict)      # resolved values worth writing (DEM law, density, ...)
+    packing: tuple | None = None                  # (x, r) of the DEM region
+
+
+def history_function(kind: str, time: float | None):
+    """t -> factor of a support velocity or pressure."""
+    from femdem.fem.bc import constant, half_sine, smooth_step
+
+    if kind == "constant":
+        return constant(1.0)
+    if kind == "smooth_step":
+        return smooth_step(1.0, time)
+    return half_sine(1.0, time)
+
+
+def region_object(spec: Region):
+    """A packing region (`femdem.dem.regions`)."""
+    from femdem.dem.regions import Box, Cylinder, Sphere
+
+    if spec.shape == "box":
+        return Box(tuple(spec.lo), tuple(spec.hi))
+    if spec.shape == "cylinder":
+        return Cylinder(tuple(spec.centre), spec.axis, spec.radius, spec.length)
+    return Sphere(tuple(spec.centre), spec.radius)
+
+
+def select(points: np.ndarray, spec: Region, tol: float) -> np.ndarray:
+    """Indices of `points` inside `spec` (boundary included within `tol` [m])."""
+    p = np.asarray(points)
+    if spec.shape == "box":
+        inside = np.all((p >= np.array(spec.lo) - tol) & (p <= np.array(spec.hi) + tol), axis=1)
+    elif spec.shape == "plane":
+        inside = np.abs(p[:, AXES[spec.axis]] - spec.value) <= tol
+    else:
+        inside = region_object(spec).signed_distance(p) <= tol
+    return np.flatnonzero(inside)
+
+
+def _extent(points: np.ndarray) -> str:
+    lo, hi = points.min(axis=0), points.max(axis=0)
+    return ", ".join(f"{a} {l:.4g}..{h:.4g}" for a, l, h in zip("xyz", lo, hi))
+
+
+def _held_sets(loaded: LoadedCase, which: str, points: np.ndarray, what: str) -> list[HeldSet]:
+    case = loaded.case
+    tol = 1e-9 * float(np.max(np.ptp(points, axis=0)) or 1.0)
+    out = []
+    for k, s in enumerate(case.supports):
+        if s.applies_to not in ("all", which):
+            continue
+        ids = select(points, s.region, tol)
+        if len(ids) == 0:
+            raise InputError(f"{loaded.path}: supports.{k}.region: {s.region.shape} selects no {what} of "
+                             f"[{which}] (they span {_extent(points)})")
+        hist = history_function(s.history, s.time)
+        driven = {AXES[a]: (float(getattr(s.velocity, a)), hist) for a in "xyz" if getattr(s.velocity, a) is not None}
+        out.append(HeldSet(name=s.name or f"support{k}", ids=ids, fixed=tuple(AXES[a] for a in s.fixed),
+                           driven=driven))
+    return out
+
+
+def dem_params(loaded: LoadedCase):
+    """HentzParams and concrete density: built-in calibration < `dem.params` file < keys in the case."""
+    from femdem.materials.params_file import DEM_KEYS, params_from_dict, params_to_dict, read_params
+    from femdem.studies.uniaxial import DEFAULT_DENSITY, DEFAULT_PARAMS
+
+    dem = loaded.case.dem
+    if dem.params is not None:
+        base, density = read_params(loaded.resolve_path(dem.params))
+    else:
+        base, density = DEFAULT_PARAMS, DEFAULT_DENSITY
+    values = params_to_dict(base, density)
+    given = {k: getattr(dem, k) for k in DEM_KEYS if getattr(dem, k) is not None}
+    values.update(given)
+    try:
+        return params_from_dict(values, source=str(loaded.path))
+    except InputError as exc:
+        raise InputError(str(exc)) from None
+
+
+def dem_packing(loaded: LoadedCase):
+    """(x, r, volume) of the DEM region: the packing file, or a packing generated in the region."""
+    from femdem.dem.packing import pack_region
+    from femdem.io.packing_file import read_packing
+
+    pk = loaded.case.dem.packing
+    if pk.file is not None:
+        x, r = read_packing(loaded.resolve_path(pk.file))
+        lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+        return x, r, float(np.prod(hi - lo))
+    region = region_object(pk.region)
+    try:
+        packed = pack_region(region, pk.radius, pk.spread, seed=pk.seed)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: dem.packing: {exc}") from None
+    return packed.particle_x, packed.particle_radius, float(region.volume)
+
+
+def build(loaded: LoadedCase, checkpoint: dict | None = None) -> Built:
+    """The parts of a case and the global time step (see module docstring)."""
+    case = loaded.case
+    if case.dem is not None:
+        return _build_dem(loaded, checkpoint)
+    return _build_fem(loaded, checkpoint)
+
+
+def _check_dt(loaded: LoadedCase, dt_critical: float) -> float:
+    run = loaded.case.run
+    if run.dt is None:
+        return run.dt_safety * dt_critical
+    if run.dt > dt_critical:
+        src = f"--set run.dt={loaded.overrides['run.dt']}" if "run.dt" in loaded.overrides else str(loaded.path)
+        raise InputError(f"{src}: run.dt = {fmt_value(run.dt)}: must be ≤ the stable limit {dt_critical:.4g} s")
+    return float(run.dt)
+
+
+def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
+    from femdem.dem.model import build_model, de_density
+    from femdem.dem.simulation import DEMSolver
+
+    case, dem = loaded.case, loaded.case.dem
+    params, density = dem_params(loaded)
+    x, r, volume = dem_packing(loaded) if checkpoint is None else (None, None, None)
+    if checkpoint is not None:
+        x = checkpoint["dem/model/particle_x0"]
+        r = checkpoint["dem/model/particle_radius"]
+        volume = float(checkpoint["dem/model/volume"])
+    model = build_model(x, r, params, density=de_density(density, r, volume))
+    solver = DEMSolver(model, dt_safety=case.run.dt_safety, damping=dem.damping, contacts=dem.contacts,
+                       contact_skin=dem.contact_skin)
+    solver.dt = _check_dt(loaded, solver.dt_critical)
+    if checkpoint is None:
+        solver.state.particle_v[:] = np.array(dem.initial_velocity)
+    supports = _held_sets(loaded, "dem", model.particle_x0, "sphere")
+    part = DEMPart(solver, supports, volume=volume, energy_growth=case.run.energy_growth,
+                   particles=case.output.particles, links=case.output.links)
+    if checkpoint is not None:
+        part.restore(checkpoint)
+        if float(checkpoint["dem/dt"]) != solver.dt:
+            raise InputError(f"{loaded.path}: run.dt = {solver.dt:.6g} s differs from the checkpoint's "
+                             f"{float(checkpoint['dem/dt']):.6g} s; a restart keeps the time step")
+    from femdem.materials.params_file import params_to_dict
+
+    return Built(parts=[part], dt=solver.dt, dt_critical=solver.dt_critical,
+                 info={"dem": params_to_dict(params, density)}, packing=(x, r))
+
+
+def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
+    from femdem import fem
+
+    case, spec = loaded.case, loaded.case.fem
+    if spec.mesh is not None:
+        mesh = fem.read_mesh(loaded.resolve_path(spec.mesh))
+    else:
+        etype = fem.ElementType.HEX8 if spec.element == "hex8" else fem.ElementType.TET4
+        mesh = fem.box_mesh(spec.box.lo, spec.box.hi, spec.box.elem_size, elem_type=etype)
+    material = fem.LinearElastic(spec.young, spec.poisson, spec.density)
+    held = _held_sets(loaded, "fem", mesh.node_x, "node")
+    fixed, velocities = [], []
+    for h in held:
+        if h.fixed:
+            fixed.append(fem.Fixed(h.ids, h.fixed))
+        for c, (amp, hist) in h.driven.items():
+            velocities.append(fem.PrescribedVelocity(h.ids, c, (lambda t, a=amp, f=hist: a * f(t))))
+    pressures = []
+    tol = 1e-9 * float(np.max(np.ptp(mesh.node_x, axis=0)))
+    for k, p in enumerate(spec.pressure):
+        inside = np.zeros(len(mesh.node_x), bool)
+        inside[select(mesh.node_x, p.region, tol)] = True
+        faces = fem.face_set(mesh, lambda pts, m=inside: m)      # face_set asks about mesh.node_x
+        if len(faces) == 0:
+            raise InputError(f"{loaded.path}: fem.pressure.{k}.region: {p.region.shape} holds no boundary face of "
+                             f"the mesh (nodes span {_extent(mesh.node_x)})")
+        pressures.append(fem.Pressure(faces, p.pressure, history_function(p.history, p.time)))
+    damping = fem.Damping(mass=spec.damping_mass, stiffness=spec.damping_stiffness)
+    try:
+        model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
+                                damping=damping)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: supports: {exc}") from None
+    state = fem.FEState.zeros(model)
+    dt_crit = fem.critical_time_step(model)
+    dt = _check_dt(loaded, dt_crit)
+    part = FEPart(model, state, held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
+    if checkpoint is None:
+        state.node_v[:] = np.array(spec.initial_velocity)
+        part.start()
+    else:
+        part.restore(checkpoint)
+        if float(checkpoint["fem/dt"]) != dt:
+            raise InputError(f"{loaded.path}: run.dt = {dt:.6g} s differs from the checkpoint's "
+                             f"{float(checkpoint['fem/dt']):.6g} s; a restart keeps the time step")
+    return Built(parts=[part], dt=dt, dt_critical=dt_crit)

@@ -1,0 +1,269 @@
+"""The case file schema (TOML), one pydantic model per section. SI units: m, kg, s, N, Pa, J; angles in degrees.
+
+A case describes what exists today: a DEM region (`[dem]`), an FE region (`[fem]`), kinematic supports
+(`[[supports]]`), outputs (`[output]`) and the run (`[run]`). Every key is typed and checked; an unknown key is
+rejected with a suggestion. `docs/case-reference.md` is generated from this module
+(``python -m femdem.case.reference``), so the field descriptions below are the user documentation.
+
+Sections planned but not built yet (the bridging-domain ``[coupling]``, the ``[impactor]``) are *not* in the schema,
+so a case that uses them is rejected like any unknown section rather than silently ignored. They slot in as
+further optional fields of `Case`.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, model_validator
+
+#: ``(x, y, z)`` [m] or [m/s]
+Vec3 = Annotated[list[float], Field(min_length=3, max_length=3)]
+Axis = Literal["x", "y", "z"]
+AXES = {"x": 0, "y": 1, "z": 2}
+
+
+def F(default=..., *, unit: str = "", doc: str, **constraints):
+    """A documented field: `unit` and `doc` end up in docs/case-reference.md."""
+    return Field(default, description=doc, json_schema_extra={"unit": unit}, **constraints)
+
+
+class Section(BaseModel):
+    """Base of every table: unknown keys rejected, no implicit conversion (``"1.5"`` is not a number), finite
+    floats only (TOML allows ``inf`` and ``nan``)."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=False)
+
+
+class Region(Section):
+    """A region of space. ``box`` (`lo`, `hi`), ``cylinder`` (`centre`, `axis`, `radius`, `length`), ``sphere``
+    (`centre`, `radius`) or ``plane`` (`axis`, `value`; selection only, e.g. the nodes of a face). A point on the
+    boundary is inside (within 1e-9 of the model size), so a box or plane through a mesh face selects its nodes."""
+
+    shape: Literal["box", "cylinder", "sphere", "plane"] = F(doc="kind of region")
+    lo: Vec3 | None = F(None, unit="m", doc="box: lower corner")
+    hi: Vec3 | None = F(None, unit="m", doc="box: upper corner")
+    centre: Vec3 | None = F(None, unit="m", doc="cylinder (middle of the axis), sphere: centre")
+    radius: float | None = F(None, unit="m", doc="cylinder, sphere: radius", gt=0)
+    axis: Axis | None = F(None, doc="cylinder: axis direction; plane: normal direction")
+    length: float | None = F(None, unit="m", doc="cylinder: length along the axis", gt=0)
+    value: float | None = F(None, unit="m", doc="plane: coordinate along `axis`")
+
+    @model_validator(mode="after")
+    def _keys_of_shape(self):
+        need = {"box": ("lo", "hi"), "cylinder": ("centre", "axis", "radius", "length"),
+                "sphere": ("centre", "radius"), "plane": ("axis", "value")}[self.shape]
+        for key in need:
+            if getattr(self, key) is None:
+                raise CaseRuleError(key, None, f"is missing (a {self.shape} needs {', '.join(need)})")
+        for key in ("lo", "hi", "centre", "radius", "axis", "length", "value"):
+            if key not in need and getattr(self, key) is not None:
+                raise CaseRuleError(key, getattr(self, key), f"is not a key of a {self.shape} "
+                                    f"(a {self.shape} takes {', '.join(need)})")
+        if self.shape == "box" and not all(h > l for l, h in zip(self.lo, self.hi)):
+            raise CaseRuleError("hi", self.hi, "must be > lo on every axis")
+        return self
+
+
+class Packing(Section):
+    """Where the spheres come from: a packing file, or a dense random packing generated in a region
+    (`femdem.dem.packing.pack_region`, deterministic for given arguments)."""
+
+    file: str | None = F(None, doc="packing file, one sphere per line `x y z r` [m] (the YADE text format); "
+                                   "relative to the case file")
+    region: Region | None = F(None, doc="region to pack (box, cylinder or sphere)")
+    radius: float | None = F(None, unit="m", doc="mean sphere radius of a generated packing", gt=0)
+    spread: float = F(0.3, doc="relative radius spread S: radii uniform in [R(1-S), R(1+S)]", ge=0, lt=1)
+    seed: int = F(1, doc="random seed of the generated packing", ge=0)
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.file is None) == (self.region is None):
+            raise CaseRuleError("file", self.file, "give either `file` or `region` (with `radius`), not both")
+        if self.region is not None:
+            if self.radius is None:
+                raise CaseRuleError("radius", None, "is missing (a generated packing needs a mean radius)")
+            if self.region.shape == "plane":
+                raise CaseRuleError("region.shape", "plane", "a packing region must be a box, cylinder or sphere")
+        elif "radius" in self.model_fields_set or "spread" in self.model_fields_set or "seed" in self.model_fields_set:
+            raise CaseRuleError("radius", self.radius, "radius, spread and seed only apply to a generated packing")
+        return self
+
+
+class DEM(Section):
+    """The discrete element region: bonded spheres with the Hentz link law (docs/dem-law.md). Law parameters come
+    from, in increasing priority: the built-in calibration of a C30/37-like concrete (`femdem.studies.uniaxial.
+    DEFAULT_PARAMS`), the PARAMS.toml named by `params` (written by `femdem calibrate`), the keys given here."""
+
+    packing: Packing = F(doc="the spheres")
+    params: str | None = F(None, doc="PARAMS.toml from `femdem calibrate` (its `[dem]` table); relative to the "
+                                     "case file")
+    young_de: float | None = F(None, unit="Pa", doc="E_DE, contact modulus (not the macroscopic E)", gt=0)
+    stiffness_ratio: float | None = F(None, doc="alpha = K_s/K_n (sets the macroscopic Poisson ratio)", ge=0, le=1)
+    tensile_strength: float | None = F(None, unit="Pa", doc="t, local tensile strength", gt=0)
+    cohesion: float | None = F(None, unit="Pa", doc="C_0, local cohesion", gt=0)
+    friction_angle_deg: float | None = F(None, unit="deg", doc="phi_i, friction angle of intact links", ge=0, lt=90)
+    contact_friction_angle_deg: float | None = F(None, unit="deg", doc="phi_c, friction angle of broken links and "
+                                                 "new contacts", ge=0, lt=90)
+    softening: float | None = F(None, doc="zeta, softening ductility: rupture at (1 + zeta) x the elastic limit",
+                                gt=0)
+    gamma: float | None = F(None, doc="interaction range: a link joins a and b when gamma (R_a + R_b) >= D_ab",
+                            ge=1)
+    rolling_stiffness: float | None = F(None, doc="beta_r of the moment transfer of intact links (0: free "
+                                        "rotations)", ge=0)
+    density: float | None = F(None, unit="kg/m^3", doc="concrete density; the DE density follows from the "
+                              "packing's solid fraction (default 2400)", gt=0)
+    damping: float = F(0.0, doc="Cundall local damping d (0 for dynamics, ~0.4 for quasi-static loading)", ge=0,
+                       lt=1)
+    contacts: bool = F(True, doc="detect new frictional contacts between unlinked spheres during the run")
+    contact_skin: float = F(0.1, doc="Verlet skin of the contact search, relative to R_a + R_b", gt=0, le=1)
+    initial_velocity: Vec3 = F([0.0, 0.0, 0.0], unit="m/s", doc="velocity of every sphere at t = 0")
+
+
+class Pressure(Section):
+    """A pressure on the boundary faces of the FE mesh whose nodes all lie in `region`."""
+
+    region: Region = F(doc="faces with every node inside")
+    pressure: float = F(unit="Pa", doc="amplitude; positive pushes into the body")
+    history: Literal["constant", "smooth_step", "half_sine"] = F("constant", doc="time history: constant; "
+                       "smooth_step (1 - cos(pi t/time))/2 then 1; half_sine sin(pi t/time) for t <= time, then 0")
+    time: float | None = F(None, unit="s", doc="rise time (smooth_step) or duration (half_sine)", gt=0)
+
+    @model_validator(mode="after")
+    def _time(self):
+        _check_history_time(self.history, self.time)
+        return self
+
+
+class FEBox(Section):
+    """A structured hex8 (or tet4) box mesh."""
+
+    lo: Vec3 = F(unit="m", doc="lower corner")
+    hi: Vec3 = F(unit="m", doc="upper corner")
+    elem_size: float = F(unit="m", doc="target element edge (counts rounded per axis)", gt=0)
+
+    @model_validator(mode="after")
+    def _sizes(self):
+        if not all(h > l for l, h in zip(self.lo, self.hi)):
+            raise CaseRuleError("hi", self.hi, "must be > lo on every axis")
+        return self
+
+
+class FEM(Section):
+    """The finite element region: linear elastic, small strain, lumped mass, explicit (docs/fem.md)."""
+
+    mesh: str | None = F(None, doc="mesh file read by meshio (gmsh .msh, .vtu, Abaqus .inp, ...); relative to the "
+                                   "case file")
+    box: FEBox | None = F(None, doc="or a structured box mesh")
+    element: Literal["hex8", "tet4"] = F("hex8", doc="element of a box mesh (tet4: 6 per cube)")
+    young: float = F(30e9, unit="Pa", doc="Young's modulus E", gt=0)
+    poisson: float = F(0.2, doc="Poisson's ratio nu", ge=0, lt=0.5)
+    density: float = F(2400.0, unit="kg/m^3", doc="mass density rho", gt=0)
+    damping_mass: float = F(0.0, unit="1/s", doc="Rayleigh mass-proportional damping a (C = a M + b K)", ge=0)
+    damping_stiffness: float = F(0.0, unit="s", doc="Rayleigh stiffness-proportional damping b", ge=0)
+    initial_velocity: Vec3 = F([0.0, 0.0, 0.0], unit="m/s", doc="velocity of every node at t = 0")
+    pressure: list[Pressure] = F([], doc="pressure loads `[[fem.pressure]]`")
+
+    @model_validator(mode="after")
+    def _one_mesh(self):
+        if (self.mesh is None) == (self.box is None):
+            raise CaseRuleError("mesh", self.mesh, "give either `mesh` (a file) or `box`, not both")
+        if self.mesh is not None and "element" in self.model_fields_set:
+            raise CaseRuleError("element", self.element, "only applies to a box mesh (a file sets its own)")
+        return self
+
+
+class Velocity(Section):
+    """Prescribed velocity components (omit a component to leave it free)."""
+
+    x: float | None = F(None, unit="m/s", doc="x component")
+    y: float | None = F(None, unit="m/s", doc="y component")
+    z: float | None = F(None, unit="m/s", doc="z component")
+
+
+class Support(Section):
+    """Kinematic support `[[supports]]`: the spheres (centre inside) and FE nodes inside `region` are held
+    (`fixed` components, zero velocity) or driven (`velocity` components, times the `history`)."""
+
+    name: str = F("", doc="label in history.csv and messages (default support0, support1, ...)")
+    region: Region = F(doc="what it holds")
+    fixed: list[Axis] = F([], doc='components held at zero velocity, e.g. ["x", "y", "z"] (clamped) or ["y"]')
+    velocity: Velocity = F(Velocity(), doc="prescribed velocity components")
+    history: Literal["constant", "smooth_step", "half_sine"] = F("constant", doc="time history of `velocity` "
+                       "(as for [[fem.pressure]])")
+    time: float | None = F(None, unit="s", doc="rise time (smooth_step) or duration (half_sine)", gt=0)
+    applies_to: Literal["all", "dem", "fem"] = F("all", doc="which regions it acts on")
+
+    @model_validator(mode="after")
+    def _components(self):
+        driven = [a for a in "xyz" if getattr(self.velocity, a) is not None]
+        if len(set(self.fixed)) != len(self.fixed):
+            raise CaseRuleError("fixed", self.fixed, "a component is listed twice")
+        both = sorted(set(driven) & set(self.fixed))
+        if both:
+            raise CaseRuleError("velocity", both[0], "component is both fixed and driven")
+        if not driven and not self.fixed:
+            raise CaseRuleError("fixed", self.fixed, "a support must fix or drive at least one component")
+        _check_history_time(self.history, self.time)
+        return self
+
+
+class Output(Section):
+    """What is written into the output folder (see docs/user-guide.md, "Outputs")."""
+
+    interval: float | None = F(None, unit="s", doc="simulated time between ParaView frames (default: "
+                               "run.duration / frames)", gt=0)
+    frames: int = F(20, doc="number of frames when `interval` is not given (plus the one at t = 0)", ge=1)
+    history_interval: float | None = F(None, unit="s", doc="simulated time between rows of history.csv "
+                                       "(default: interval / 10); also the period of the NaN/energy check", gt=0)
+    particles: bool = F(True, doc="write particles.pvd (spheres as points)")
+    links: bool = F(False, doc="write links.pvd (links as line cells; they are many)")
+    fe: bool = F(True, doc="write fe.pvd (the FE mesh)")
+
+
+class Run(Section):
+    """The time loop (docs/user-guide.md, "Runs")."""
+
+    duration: float = F(unit="s", doc="simulated time to reach", gt=0)
+    dt: float | None = F(None, unit="s", doc="time step by hand; must not exceed the stable limit (default: "
+                         "dt_safety x the stable limit)", gt=0)
+    dt_safety: float = F(0.8, doc="safety factor on the stable time step", gt=0, le=1)
+    checkpoint_every: int = F(10000, doc="steps between checkpoints (0: only at the end and on Ctrl-C)", ge=0)
+    energy_growth: float = F(100.0, doc="runaway check: a region's energy may grow by at most this factor "
+                             "between two history rows (above its largest value so far)", gt=1)
+
+
+class Case(Section):
+    """A femdem case. At least one of `[dem]`, `[fem]`."""
+
+    dem: DEM | None = F(None, doc="the DEM region")
+    fem: FEM | None = F(None, doc="the FE region")
+    supports: list[Support] = F([], doc="kinematic supports `[[supports]]`")
+    output: Output = F(Output(), doc="outputs")
+    run: Run = F(doc="the time loop")
+
+    @model_validator(mode="after")
+    def _regions(self):
+        if self.dem is None and self.fem is None:
+            raise CaseRuleError("dem", None, "a case needs a [dem] or a [fem] section (or both)")
+        if self.dem is not None and self.fem is not None:
+            raise CaseRuleError("fem", "", "[dem] and [fem] together need the bridging-domain coupling, which is "
+                                "not available yet; run them as separate cases")
+        for k, s in enumerate(self.supports):
+            if s.applies_to == "dem" and self.dem is None or s.applies_to == "fem" and self.fem is None:
+                raise CaseRuleError(f"supports.{k}.applies_to", s.applies_to, f"the case has no [{s.applies_to}]")
+        return self
+
+
+class CaseRuleError(ValueError):
+    """A rule across keys of one table; `key` is relative to the table being validated."""
+
+    def __init__(self, key: str, value, rule: str):
+        super().__init__(rule)
+        self.key, self.value, self.rule = key, value, rule
+
+
+def _check_history_time(history: str, time):
+    if history != "constant" and time is None:
+        raise CaseRuleError("time", None, f"is missing (history = {history} needs it)")
+    if history == "constant" and time is not None:
+        raise CaseRuleError("time", time, "only applies to history = smooth_step or half_sine")

@@ -1,0 +1,338 @@
+"""The run loop of a case: steps, output intervals, history, progress, checkpoints, failure detection.
+
+    build parts (case → model/solver)            bad input stops here: nothing is created
+    temporary folder .OUT.tmp-*                  case.toml, run.log, history.csv, *.pvd/*.vtu, checkpoint.npz
+    loop:  part.step(record)                     every step
+           history row + NaN/energy check        every `history_every` steps
+           ParaView frame                        every `frame_every` steps (and at the start and the end)
+           checkpoint                            every `run.checkpoint_every` steps and at the end
+    rename .OUT.tmp-* → OUT                      only when complete
+
+A run that fails (NaN, inf, runaway energy) or is interrupted (Ctrl-C) never becomes OUT: its temporary folder is
+renamed ``OUT.failed`` or ``OUT.interrupted`` (replacing an older one) and keeps its last checkpoint (written
+just before, on Ctrl-C), which ``femdem run CASE --restart OUT.interrupted/checkpoint.npz`` continues.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import signal
+import tempfile
+import time as _time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from femdem.case.builder import build
+from femdem.case.load import LoadedCase
+from femdem.case.resolved import resolved_dict, to_toml
+from femdem.errors import InputError, SimulationError
+from femdem.io.checkpoint import read_checkpoint, write_checkpoint
+from femdem.io.history import HistoryWriter
+from femdem.io.output import write_summary
+
+CHECKPOINT = "checkpoint.npz"
+
+
+class RunInterrupted(Exception):
+    """Ctrl-C during a run: the checkpoint is written and the partial folder kept (`folder`)."""
+
+    def __init__(self, message: str, folder: Path, checkpoint: Path):
+        super().__init__(message)
+        self.folder, self.checkpoint = folder, checkpoint
+
+
+@dataclass
+class Schedule:
+    n_steps: int
+    frame_every: int
+    history_every: int
+    checkpoint_every: int
+
+
+def schedule(loaded: LoadedCase, dt: float) -> Schedule:
+    run, out = loaded.case.run, loaded.case.output
+    n = max(1, math.ceil(run.duration / dt * (1.0 - 1e-12)))
+    interval = out.interval if out.interval is not None else run.duration / out.frames
+    frame_every = max(1, round(interval / dt))
+    hist = out.history_interval if out.history_interval is not None else interval / 10.0
+    return Schedule(n, frame_every, max(1, round(hist / dt)), run.checkpoint_every)
+
+
+class _Log:
+    def __init__(self, path: Path):
+        self._fh = open(path, "a")
+        self._t0 = _time.perf_counter()
+
+    def __call__(self, msg: str) -> None:
+        self._fh.write(f"{_time.strftime('%Y-%m-%d %H:%M:%S')} [{_time.perf_counter() - self._t0:9.2f} s] {msg}\n")
+        self._fh.flush()
+
+    def close(self):
+        self._fh.close()
+
+
+def _model_sections(text_or_dict) -> dict:
+    import tomllib
+
+    d = tomllib.loads(text_or_dict) if isinstance(text_or_dict, str) else text_or_dict
+    return {k: d.get(k) for k in ("dem", "fem", "supports")}
+
+
+def _first_difference(a, b, path=""):
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            d = _first_difference(a.get(k), b.get(k), f"{path}.{k}" if path else k)
+            if d:
+                return d
+        return None
+    if isinstance(a, list) and isinstance(b, list) and len(a) == len(b):
+        for i, (x, y) in enumerate(zip(a, b)):
+            d = _first_difference(x, y, f"{path}.{i}")
+            if d:
+                return d
+        return None
+    return None if a == b else path
+
+
+def _carry_outputs(src: Path, dst: Path, parts, step: int, t: float) -> bool:
+    """Copy the frames (time ≤ t) and history of an earlier run's folder; True if frames were carried."""
+    import xml.etree.ElementTree as ET
+
+    from femdem.io.vtk import PvdSeries
+
+    carried = False
+    for part in parts:
+        for name in part.series_names():
+            pvd = src / f"{name}.pvd"
+            if not pvd.is_file():
+                continue
+            series = PvdSeries(dst, name)
+            for ds in ET.parse(pvd).getroot().iter("DataSet"):
+                ft, fname = float(ds.get("timestep")), ds.get("file")
+                if ft <= t * (1 + 1e-12) and (src / fname).is_file():
+                    shutil.copy2(src / fname, dst / fname)
+                    series.frames.append((ft, fname))
+            series.close()
+            part.adopt_series(name, series)
+            carried = carried or bool(series.frames)
+    return carried
+
+
+def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.PathLike | None = None,
+             log=print) -> dict:
+    """Run a validated case into the folder `out`; returns the summary (also written as summary.json).
+
+    Raises `InputError` (bad input; nothing written), `SimulationError` (instability; partial folder kept as
+    ``OUT.failed``) or `RunInterrupted` (Ctrl-C; ``OUT.interrupted``).
+    """
+    out = Path(out).resolve()
+    ckpt = read_checkpoint(restart) if restart is not None else None
+    if ckpt is not None:
+        diff = _first_difference(_model_sections(str(ckpt["case"])), _model_sections(
+            to_toml(resolved_dict(loaded, _dem_values(loaded)))))
+        if diff:
+            raise InputError(f"{restart}: the checkpoint was written for another case ({diff} differs); a restart "
+                             "may change [run] and [output] only")
+    built = build(loaded, checkpoint=ckpt)
+    parts, dt = built.parts, built.dt
+    sched = schedule(loaded, dt)
+    step0 = int(ckpt["step"]) if ckpt is not None else 0
+    if step0 >= sched.n_steps:
+        raise InputError(f"{loaded.path}: run.duration = {loaded.case.run.duration:g}: the checkpoint is already at "
+                         f"t = {float(ckpt['time']):.6g} s (step {step0}); give a longer duration to continue")
+    case_text = to_toml(resolved_dict(loaded, built.info.get("dem")),
+                        header=f"femdem resolved case (from {loaded.path}"
+                               + (f", --set {' '.join(f'{k}={v}' for k, v in loaded.overrides.items())}"
+                                  if loaded.overrides else "") + "); SI units")
+
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    logf = None
+    history = None
+    interrupted = []
+    old_handler = None
+    try:
+        (tmp / "case.toml").write_text(case_text)
+        logf = _Log(tmp / "run.log")
+        if built.packing is not None and ckpt is None:
+            from femdem.io.packing_file import write_packing
+
+            write_packing(tmp / "packing.txt", *built.packing, header="packing of the DEM region (x y z r) [m]")
+        for p in parts:
+            logf(p.describe())
+            log(p.describe())
+        line = (f"dt = {dt:.4g} s ({dt / built.dt_critical:.3g} x the stable limit {built.dt_critical:.4g} s); "
+                f"{sched.n_steps} steps to t = {loaded.case.run.duration:g} s; frame every {sched.frame_every}, "
+                f"history every {sched.history_every}, checkpoint every {sched.checkpoint_every or 'end'} steps")
+        logf(line)
+        log(line)
+        carried = False
+        if ckpt is not None:
+            src = Path(restart).resolve().parent
+            carried = _carry_outputs(src, tmp, parts, step0, float(ckpt["time"]))
+            logf(f"restart from {restart} at step {step0} (t = {float(ckpt['time']):.6g} s)"
+                 + (f"; earlier frames and history carried from {src}" if carried else ""))
+        columns = ["time", "step"] + [c for p in parts for c in _columns(p)]
+        history = HistoryWriter(tmp / "history.csv", columns,
+                                previous=(Path(restart).resolve().parent / "history.csv") if ckpt is not None else None,
+                                keep_until_step=step0)
+
+        def checkpoint(step):
+            arrays = {}
+            for p in parts:
+                arrays.update(p.state_arrays())
+            path = write_checkpoint(tmp / CHECKPOINT, arrays, step=step, time=parts[0].time, case_text=case_text)
+            logf(f"checkpoint at step {step} (t = {parts[0].time:.6g} s)")
+            return path
+
+        def record(step):
+            row = {"time": parts[0].time, "step": step}
+            for p in parts:
+                row.update(p.history())
+            history.row(row)
+            for p in parts:
+                p.check(step)
+
+        if ckpt is None:
+            _initial_record(parts, history)
+            checkpoint(0)
+        if ckpt is None or not carried:
+            for p in parts:
+                p.write_frame(tmp)
+        old_handler = signal.signal(signal.SIGINT, lambda *_: interrupted.append(True)) \
+            if _main_thread() else None
+        from femdem.progress import progress_bar
+
+        t_wall = _time.perf_counter()
+        logf("stepping")
+        with progress_bar(sched.n_steps - step0, "femdem run") as bar:
+            last_bar, pending = _time.perf_counter(), 0
+            step = step0
+            while step < sched.n_steps:
+                step += 1
+                rec = step % sched.history_every == 0 or step == sched.n_steps
+                try:
+                    for p in parts:
+                        p.step(rec)
+                except SimulationError as exc:
+                    raise SimulationError(f"step {step}: {exc}") from None
+                if rec:
+                    record(step)
+                if step % sched.frame_every == 0 or step == sched.n_steps:
+                    for p in parts:
+                        p.write_frame(tmp)
+                if sched.checkpoint_every and step % sched.checkpoint_every == 0 and step < sched.n_steps:
+                    checkpoint(step)
+                pending += 1
+                now = _time.perf_counter()
+                if now - last_bar > 0.2:
+                    bar.advance(pending, sim=f"t = {parts[0].time:.4g} s")
+                    last_bar, pending = now, 0
+                if interrupted:
+                    path = checkpoint(step)
+                    logf(f"interrupted (Ctrl-C) at step {step}")
+                    raise RunInterrupted(f"interrupted at step {step} (t = {parts[0].time:.6g} s)", tmp, path)
+            bar.advance(pending, sim=f"t = {parts[0].time:.4g} s")
+        wall = _time.perf_counter() - t_wall
+        checkpoint(sched.n_steps)
+        summary = {
+            "status": "complete", "case": str(loaded.path.resolve()), "time": parts[0].time, "steps": sched.n_steps,
+            "dt": dt, "dt_critical": built.dt_critical, "wall_seconds": wall,
+            "steps_per_second": (sched.n_steps - step0) / wall if wall > 0 else None,
+            "restart_from": str(Path(restart).resolve()) if restart else None, "restart_step": step0,
+            "frames": {k: v for p in parts for k, v in p.frame_counts().items()},
+        }
+        for p in parts:
+            summary[p.name] = p.summary()
+        write_summary(tmp, summary)
+        logf(f"done: {sched.n_steps - step0} steps in {wall:.2f} s")
+        history.close()
+        history = None
+        logf.close()
+        logf = None
+        _replace(tmp, out)
+        return summary
+    except SimulationError as exc:
+        if logf:
+            logf(f"FAILED: {exc}")
+        if history:
+            history.close()
+        if logf:
+            logf.close()
+        failed = _keep(tmp, out, "failed")
+        raise SimulationError(f"{exc}; partial results and the last checkpoint (step {_ckpt_step(failed)}) in "
+                              f"{failed}/ (continue with --restart {failed / CHECKPOINT})") from None
+    except RunInterrupted as exc:
+        if history:
+            history.close()
+        if logf:
+            logf.close()
+        kept = _keep(tmp, out, "interrupted")
+        raise RunInterrupted(f"{exc}; checkpoint {kept / CHECKPOINT} (continue with --restart "
+                             f"{kept / CHECKPOINT})", kept, kept / CHECKPOINT) from None
+    except BaseException:
+        if history:
+            history.close()
+        if logf:
+            logf.close()
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    finally:
+        if old_handler is not None:
+            signal.signal(signal.SIGINT, old_handler)
+
+
+def _columns(part) -> list[str]:
+    return part.columns()
+
+
+def _initial_record(parts, history):
+    row = {"time": parts[0].time, "step": 0}
+    for p in parts:
+        p.initial_energies()
+        row.update(p.history())
+    history.row(row)
+
+
+def _dem_values(loaded: LoadedCase):
+    if loaded.case.dem is None:
+        return None
+    from femdem.case.builder import dem_params
+    from femdem.materials.params_file import params_to_dict
+
+    return params_to_dict(*dem_params(loaded))
+
+
+def _main_thread() -> bool:
+    import threading
+
+    return threading.current_thread() is threading.main_thread()
+
+
+def _ckpt_step(folder: Path):
+    try:
+        return int(read_checkpoint(folder / CHECKPOINT)["step"])
+    except InputError:
+        return "none"
+
+
+def _keep(tmp: Path, out: Path, what: str) -> Path:
+    dest = out.with_name(f"{out.name}.{what}")
+    if dest.exists():
+        shutil.rmtree(dest)
+    os.replace(tmp, dest)
+    return dest
+
+
+def _replace(tmp: Path, out: Path) -> None:
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
+        os.replace(out, old / out.name)
+    os.replace(tmp, out)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
