@@ -41,6 +41,7 @@ def parse_set(items: list[str] | None) -> dict[str, str]:
 COMMAND_MODULES = [
     "femdem.dem.packing_cli",
     "femdem.materials.calibration_cli",
+    "femdem.case.cli",
 ]
 
 
