@@ -80,6 +80,20 @@ def _default(field) -> str:
     return f"`{d}`"
 
 
+def _builtin():
+    from femdem.materials.params_file import params_to_dict
+    from femdem.studies.uniaxial import DEFAULT_DENSITY, DEFAULT_PARAMS
+
+    return params_to_dict(DEFAULT_PARAMS, DEFAULT_DENSITY)
+
+
+_BUILTIN = _builtin()
+
+
+def _builtin_dem(name: str) -> str:
+    return f"`params`, else `{_BUILTIN[name]:.4g}`"
+
+
 def _doc(model) -> str:
     return " ".join((model.__doc__ or "").split())
 
@@ -108,9 +122,10 @@ def reference() -> str:
                   "| key | type | default | unit | rule | meaning |", "|---|---|---|---|---|---|"]
         for name, f in model.model_fields.items():
             typ = "3 numbers `[x, y, z]`" if _vec(f) else _type(f.annotation)
+            default = _builtin_dem(name) if model is S.DEM and name in _BUILTIN else _default(f)
             unit = (f.json_schema_extra or {}).get("unit", "")
             desc = (f.description or "").replace("|", "\\|")
-            lines.append(f"| `{name}` | {typ} | {_default(f)} | {unit} | {_rule(f)} | {desc} |")
+            lines.append(f"| `{name}` | {typ} | {default} | {unit} | {_rule(f)} | {desc} |")
         lines.append("")
     return "\n".join(lines)
 

@@ -91,8 +91,9 @@ class Packing(Section):
 
 class DEM(Section):
     """The discrete element region: bonded spheres with the Hentz link law (docs/dem-law.md). Law parameters come
-    from, in increasing priority: the built-in calibration of a C30/37-like concrete (`femdem.studies.uniaxial.
-    DEFAULT_PARAMS`), the PARAMS.toml named by `params` (written by `femdem calibrate`), the keys given here."""
+    from, in increasing priority: the built-in calibration of a C30/37-like concrete (the uniaxial study's
+    defaults, shown in the default column), the PARAMS.toml named by `params` (written by `femdem calibrate`),
+    the keys given here."""
 
     packing: Packing = F(doc="the spheres")
     params: str | None = F(None, doc="PARAMS.toml from `femdem calibrate` (its `[dem]` table); relative to the "
@@ -111,7 +112,7 @@ class DEM(Section):
     rolling_stiffness: float | None = F(None, doc="beta_r of the moment transfer of intact links (0: free "
                                         "rotations)", ge=0)
     density: float | None = F(None, unit="kg/m^3", doc="concrete density; the DE density follows from the "
-                              "packing's solid fraction (default 2400)", gt=0)
+                              "packing's solid fraction", gt=0)
     damping: float = F(0.0, doc="Cundall local damping d (0 for dynamics, ~0.4 for quasi-static loading)", ge=0,
                        lt=1)
     contacts: bool = F(True, doc="detect new frictional contacts between unlinked spheres during the run")

@@ -143,7 +143,7 @@ class DEMPart:
     def columns(self) -> list[str]:
         return list(self.history().keys())
 
-    def check(self, step: int) -> None:
+    def check(self, step: int, watch: bool = True) -> None:
         st = self.solver.state
         for name, arr in (("position", st.particle_x), ("velocity", st.particle_v),
                           ("angular velocity", st.particle_omega)):
@@ -154,7 +154,7 @@ class DEMPart:
                                       f"{_where(self.solver.model.particle_x0[i])} is not finite "
                                       f"({len(bad)} spheres)")
         kin, el = self._energy
-        if self.watch.exceeded(kin + el):
+        if watch and self.watch.exceeded(kin + el):
             m = self.solver.model.particle_mass
             i = int(np.argmax(m * np.sum(st.particle_v ** 2, axis=1)))
             raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: runaway energy {kin + el:.4g} J "
@@ -307,7 +307,7 @@ class FEPart:
     def columns(self) -> list[str]:
         return list(self.history().keys())
 
-    def check(self, step: int) -> None:
+    def check(self, step: int, watch: bool = True) -> None:
         st, x = self.state, self.model.node_x
         for name, arr in (("displacement", st.node_u), ("velocity", st.node_v)):
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
@@ -316,7 +316,7 @@ class FEPart:
                 raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: {name} of node {i} at "
                                       f"{_where(x[i])} is not finite ({len(bad)} nodes)")
         kin, el = self._energy
-        if self.watch.exceeded(kin + el):
+        if watch and self.watch.exceeded(kin + el):
             i = int(np.argmax(np.sum(st.node_v ** 2, axis=1)))
             raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: runaway energy {kin + el:.4g} J "
                                   f"(more than {self.watch.growth:g} x its largest value so far); fastest node {i} "

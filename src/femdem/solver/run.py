@@ -113,7 +113,7 @@ def _carry_outputs(src: Path, dst: Path, parts, step: int, t: float) -> bool:
             series = PvdSeries(dst, name)
             for ds in ET.parse(pvd).getroot().iter("DataSet"):
                 ft, fname = float(ds.get("timestep")), ds.get("file")
-                if ft <= t * (1 + 1e-12) and (src / fname).is_file():
+                if ft <= t * (1 + 1e-8) and (src / fname).is_file():     # the .pvd holds 9 digits
                     shutil.copy2(src / fname, dst / fname)
                     series.frames.append((ft, fname))
             series.close()
@@ -189,13 +189,13 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             logf(f"checkpoint at step {step} (t = {parts[0].time:.6g} s)")
             return path
 
-        def record(step):
+        def record(step, scheduled):
             row = {"time": parts[0].time, "step": step}
             for p in parts:
                 row.update(p.history())
             history.row(row)
-            for p in parts:
-                p.check(step)
+            for p in parts:      # the energy watch sees scheduled rows only, so a restart sees the same rows
+                p.check(step, watch=scheduled)
 
         if ckpt is None:
             _initial_record(parts, history)
@@ -214,14 +214,15 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             step = step0
             while step < sched.n_steps:
                 step += 1
-                rec = step % sched.history_every == 0 or step == sched.n_steps
+                scheduled = step % sched.history_every == 0
+                rec = scheduled or step == sched.n_steps
                 try:
                     for p in parts:
                         p.step(rec)
                 except SimulationError as exc:
                     raise SimulationError(f"step {step}: {exc}") from None
                 if rec:
-                    record(step)
+                    record(step, scheduled)
                 if step % sched.frame_every == 0 or step == sched.n_steps:
                     for p in parts:
                         p.write_frame(tmp)

@@ -1,0 +1,194 @@
+"""femdem run: outputs read back with meshio, bitwise restart, failures and Ctrl-C keep a checkpoint."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+import xml.etree.ElementTree as ET
+
+import meshio
+import numpy as np
+import pytest
+
+from case_texts import DEM_CASE, FE_CASE
+from femdem.cli import main
+from femdem.errors import SimulationError
+from femdem.io.checkpoint import read_checkpoint
+from femdem.io.history import read_history
+
+
+def pvd_files(path):
+    return [(float(d.get("timestep")), d.get("file")) for d in ET.parse(path).getroot().iter("DataSet")]
+
+
+@pytest.fixture(scope="module")
+def dem_run(tmp_path_factory):
+    """The DEM compression case run once: 4 frames plus t = 0, checkpoints every 200 steps."""
+    folder = tmp_path_factory.mktemp("dem")
+    case = folder / "case.toml"
+    case.write_text(DEM_CASE)
+    out = folder / "out"
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    return case, out
+
+
+def test_dem_outputs(dem_run, capsys):
+    case, out = dem_run
+    for name in ("summary.json", "case.toml", "history.csv", "run.log", "checkpoint.npz", "packing.txt",
+                 "particles.pvd", "links.pvd"):
+        assert (out / name).is_file(), name
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "complete"
+    n, m = summary["dem"]["n_particles"], summary["dem"]["n_links"]
+    frames = pvd_files(out / "particles.pvd")
+    assert len(frames) == 5 == summary["frames"]["particles"]
+    assert frames[0][0] == 0.0 and frames[-1][0] == pytest.approx(summary["time"])
+    last = meshio.read(out / frames[-1][1])
+    assert last.points.shape == (n, 3)
+    for key, shape in (("radius", (n,)), ("velocity", (n, 3)), ("displacement", (n, 3)), ("rotation", (n, 3)),
+                       ("damage", (n,)), ("alpha", (n,))):
+        assert last.point_data[key].shape == shape, key
+    assert np.all((last.point_data["damage"] >= 0) & (last.point_data["damage"] <= 1))
+    assert last.point_data["damage"].max() > 0            # links broke under the platen
+    # the top platen moved down by v t
+    top = last.points[:, 2] > 0.0225
+    np.testing.assert_allclose(last.point_data["displacement"][top, 2], -5.0 * summary["time"], rtol=1e-9)
+    links = meshio.read(out / pvd_files(out / "links.pvd")[-1][1])
+    assert links.cells_dict["line"].shape == (m, 2)
+    assert links.cell_data["force"][0].shape == (m, 3)
+    dmg = links.cell_data["damage"][0]
+    assert dmg.shape == (m,) and np.all((dmg >= 0) & (dmg <= 1))
+    assert summary["dem"]["broken_links"] == int(np.count_nonzero(dmg == 1.0))
+    hist = read_history(out / "history.csv")
+    assert hist["step"][0] == 0 and hist["step"][-1] == summary["steps"]
+    assert np.all(np.diff(hist["time"]) > 0)
+    assert hist["dem_broken_links"][-1] == summary["dem"]["broken_links"]
+    assert hist["dem_contacts"].max() > 0                 # contacts formed between unlinked spheres
+    # reactions are the forces the supports apply to the body: the top platen pushes down, the bottom up
+    assert hist["top_dem_force_z"].min() < 0 < hist["bottom_dem_force_z"].max()
+    log = (out / "run.log").read_text()
+    assert "checkpoint at step 200" in log and "done:" in log
+
+
+def test_resolved_case_reruns_identically(dem_run, tmp_path):
+    case, out = dem_run
+    again = tmp_path / "again"
+    assert main(["run", str(out / "case.toml"), "--out", str(again), "--quiet"]) == 0
+    a, b = read_checkpoint(out / "checkpoint.npz"), read_checkpoint(again / "checkpoint.npz")
+    for key in a:
+        if key != "case":
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
+def test_restart_is_bitwise(dem_run, tmp_path):
+    """N steps in one run ≡ N/2 steps, then --restart for the other N/2 (links break, contacts form)."""
+    case, out = dem_run
+    full = read_checkpoint(out / "checkpoint.npz")
+    n = int(full["step"])
+    half = tmp_path / "half"
+    dt = float(full["dem/dt"])
+    full_interval = 1.2e-4 / 4      # the full run's frame interval (duration / frames), kept by the half run
+    assert main(["run", str(case), "--out", str(half), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
+                 "--set", f"output.interval={full_interval!r}"]) == 0
+    mid = read_checkpoint(half / "checkpoint.npz")
+    assert int(mid["step"]) == n // 2
+    assert 0 < np.count_nonzero(mid["dem/state/link_state"]) < np.count_nonzero(full["dem/state/link_state"])
+    rest = tmp_path / "rest"
+    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
+    end = read_checkpoint(rest / "checkpoint.npz")
+    assert set(end) == set(full)
+    for key in full:
+        if key != "case":
+            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
+    assert not np.array_equal(full["dem/contacts/x_build"], full["dem/model/particle_x0"])   # rebuilt on the way
+    # the restarted folder continues the earlier one: its frames and history rows up to the restart (including
+    # the half run's last step), then its own; every frame and row of the single run is among them, identical
+    times = {t for t, _ in pvd_files(rest / "particles.pvd")}
+    assert {t for t, _ in pvd_files(out / "particles.pvd")} <= times
+    assert len(times) == len(pvd_files(out / "particles.pvd")) + 1
+    h_rest, h_full = read_history(rest / "history.csv"), read_history(out / "history.csv")
+    rows = np.isin(h_rest["step"], h_full["step"])
+    assert rows.sum() == len(h_full["step"]) == len(h_rest["step"]) - 1
+    for key in h_full:
+        np.testing.assert_array_equal(h_rest[key][rows], h_full[key], err_msg=key)
+
+
+def test_restart_refuses_another_case(dem_run, tmp_path, capsys):
+    case, out = dem_run
+    rc = main(["run", str(case), "--out", str(tmp_path / "x"), "--quiet", "--set", "dem.gamma=1.2",
+               "--restart", str(out / "checkpoint.npz")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "dem.gamma differs" in err
+    (tmp_path / "junk.npz").write_bytes(b"not a zip")
+    rc = main(["run", str(case), "--out", str(tmp_path / "x"), "--quiet", "--restart", str(tmp_path / "junk.npz")])
+    assert rc == 2 and "not a femdem checkpoint" in capsys.readouterr().err
+    assert not (tmp_path / "x").exists()
+
+
+def test_fe_outputs(tmp_path, write_case):
+    out = tmp_path / "fe"
+    assert main(["run", str(write_case(FE_CASE)), "--out", str(out), "--quiet"]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    frames = pvd_files(out / "fe.pvd")
+    assert len(frames) == 4
+    mesh = meshio.read(out / frames[-1][1])
+    nn, ne = summary["fem"]["n_nodes"], summary["fem"]["n_elems"]
+    assert mesh.points.shape == (nn, 3) and mesh.cells_dict["hexahedron"].shape == (ne, 8)
+    for key in ("displacement", "velocity"):
+        assert mesh.point_data[key].shape == (nn, 3)
+    np.testing.assert_array_equal(mesh.point_data["alpha"], 1.0)
+    assert mesh.cell_data["stress"][0].shape == (ne, 6)
+    assert mesh.cell_data["stress"][0][:, 0].min() < 0        # the driven end compresses the bar
+    hist = read_history(out / "history.csv")
+    end = mesh.points[:, 0] == 0.0
+    np.testing.assert_allclose(mesh.point_data["displacement"][end, 0], hist["end_fem_disp_x"][-1], rtol=1e-12)
+
+
+def test_instability_stops_and_keeps_the_checkpoint(tmp_path, write_case, monkeypatch, capsys):
+    """A time step 3x above the stable limit (forced past the input check) blows up; the message names the
+    step and the region, the partial folder is kept as OUT.failed with its last checkpoint."""
+    import femdem.fem
+
+    real = femdem.fem.critical_time_step
+    monkeypatch.setattr(femdem.fem, "critical_time_step", lambda model: 3.0 * real(model))
+    case = write_case(FE_CASE.replace("duration = 4e-5", "duration = 4e-4\ncheckpoint_every = 20"))
+    out = tmp_path / "fe"
+    with pytest.raises(SimulationError) as info:
+        main(["run", str(case), "--out", str(out), "--quiet", "--debug"])
+    msg = str(info.value)
+    assert "FE region" in msg and ("not finite" in msg or "runaway energy" in msg)
+    assert msg.startswith("step ")
+    failed = tmp_path / "fe.failed"
+    assert f"{failed}/" in msg and not out.exists()
+    ck = read_checkpoint(failed / "checkpoint.npz")
+    assert int(ck["step"]) % 20 == 0 and np.isfinite(ck["fem/state/node_u"]).all()
+    assert "FAILED" in (failed / "run.log").read_text()
+    assert not (failed / "summary.json").exists()
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 3       # CLI: one line, exit 3
+    assert len(capsys.readouterr().err.strip().splitlines()) == 1
+
+
+@pytest.mark.skipif(sys.platform == "win32", reason="SIGINT")
+def test_ctrl_c_writes_a_checkpoint(tmp_path, write_case):
+    case = write_case(DEM_CASE.replace("duration = 1.2e-4", "duration = 1.0"))
+    out = tmp_path / "long"
+    env = dict(os.environ, NUMBA_NUM_THREADS="1")
+    proc = subprocess.Popen([sys.executable, "-m", "femdem.cli", "run", str(case), "--out", str(out), "--quiet"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 60
+    while time.time() < deadline:
+        logs = list(tmp_path.glob(".long.tmp-*/run.log"))
+        if logs and "stepping" in logs[0].read_text():
+            break
+        time.sleep(0.1)
+    time.sleep(0.3)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    kept = tmp_path / "long.interrupted"
+    assert f"--restart {kept}/checkpoint.npz" in err and "Traceback" not in err
+    ck = read_checkpoint(kept / "checkpoint.npz")
+    assert int(ck["step"]) > 0 and not out.exists()
+    assert not list(tmp_path.glob(".long.tmp-*"))
