@@ -30,8 +30,8 @@ DESCRIPTION = "quasi-static uniaxial tension and compression of a DEM specimen: 
 # Default micro parameters: the output of
 #   femdem calibrate --young 34e9 --poisson 0.2 --tensile-strength 3.2e6 --compressive-strength 38e6 --out p.toml
 # on the default (full) specimen, a C30/37-like concrete (see docs/calibration.md); they are inputs, not results.
-DEFAULT_PARAMS = HentzParams(young_de=29133321160.91642, stiffness_ratio=0.18908419002701904,
-                             tensile_strength=2300707.168488098, cohesion=5834416.209931563,
+DEFAULT_PARAMS = HentzParams(young_de=29237792504.471684, stiffness_ratio=0.18877825430799478,
+                             tensile_strength=2301467.6560427668, cohesion=5835437.886284853,
                              friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
                              softening=5.0, gamma=1.5, rolling_stiffness=0.2)
 DEFAULT_DENSITY = 2400.0
