@@ -80,18 +80,19 @@ def _default(field) -> str:
     return f"`{d}`"
 
 
-def _builtin():
-    from femdem.materials.params_file import params_to_dict
-    from femdem.studies.uniaxial import DEFAULT_DENSITY, DEFAULT_PARAMS
+def _builtin_keys():
+    from femdem.materials.params_file import DEM_KEYS
 
-    return params_to_dict(DEFAULT_PARAMS, DEFAULT_DENSITY)
+    return set(DEM_KEYS)
 
 
-_BUILTIN = _builtin()
+_BUILTIN = _builtin_keys()
 
 
 def _builtin_dem(name: str) -> str:
-    return f"`params`, else `{_BUILTIN[name]:.4g}`"
+    # the values are not printed: a recalibration of the built-in set would make this page stale; every run
+    # writes the values it used into its case.toml
+    return "from `params`, else built-in"
 
 
 def _doc(model) -> str:
