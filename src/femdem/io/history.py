@@ -45,3 +45,42 @@ def read_history(path: str | os.PathLike) -> dict[str, np.ndarray]:
     """Columns of a history.csv as float arrays."""
     data = np.genfromtxt(path, delimiter=",", names=True)
     return {name: np.atleast_1d(data[name]) for name in data.dtype.names}
+
+
+def plot_history(csv_path: str | os.PathLike, png_path: str | os.PathLike) -> Path | None:
+    """Plot every column of a history file against time ``t`` into one PNG (energies share one panel).
+
+    Returns the PNG path, or None when the file has fewer than two rows.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    with open(csv_path, newline="") as fh:
+        rows = list(csv.reader(fh))
+    if len(rows) < 3:
+        return None
+    header, data = rows[0], np.array(rows[1:], dtype=float)
+    tcol = header.index("t") if "t" in header else header.index("time")
+    t = data[:, tcol]
+    skip = {"t", "time", "step"}
+    energies = [i for i, c in enumerate(header) if "energy" in c and c not in skip]
+    others = [i for i, c in enumerate(header) if "energy" not in c and c not in skip]
+    panels = ([energies] if energies else []) + [[i] for i in others[:11]]
+    ncol = 2 if len(panels) > 1 else 1
+    nrow = (len(panels) + ncol - 1) // ncol
+    fig, axes = plt.subplots(nrow, ncol, figsize=(6 * ncol, 2.6 * nrow), squeeze=False)
+    for ax, cols in zip(axes.ravel(), panels):
+        for i in cols:
+            ax.plot(t, data[:, i], lw=1.2, label=header[i])
+        ax.set_xlabel("t [s]")
+        ax.ticklabel_format(axis="both", style="sci", scilimits=(-3, 4))
+        ax.legend(fontsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes.ravel()[len(panels):]:
+        ax.set_visible(False)
+    fig.tight_layout()
+    fig.savefig(png_path, dpi=110)
+    plt.close(fig)
+    return Path(png_path)

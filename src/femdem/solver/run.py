@@ -253,6 +253,9 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         logf(f"done: {sched.n_steps - step0} steps in {wall:.2f} s")
         history.close()
         history = None
+        from femdem.io.history import plot_history
+
+        plot_history(tmp / "history.csv", tmp / "history.png")
         logf.close()
         logf = None
         _replace(tmp, out)
