@@ -9,7 +9,7 @@ def test_history_plot(tmp_path):
     t = np.linspace(0, 1e-3, 50)
     csv = tmp_path / "history.csv"
     rows = ["step,t,dem_kinetic_energy,dem_elastic_energy,top_force_z"]
-    rows += [f"{k},{tk!r},{np.sin(tk * 1e4)!r},{np.cos(tk * 1e4)!r},{tk * 2!r}" for k, tk in enumerate(t)]
+    rows += [f"{k},{tk:.17g},{np.sin(tk * 1e4):.17g},{np.cos(tk * 1e4):.17g},{tk * 2:.17g}" for k, tk in enumerate(t)]
     csv.write_text("\n".join(rows) + "\n")
     png = plot_history(csv, tmp_path / "history.png")
     assert png is not None and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and png.stat().st_size > 10_000
