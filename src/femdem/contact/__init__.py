@@ -1,0 +1,1 @@
+"""Impactors and their contact with the discrete elements (and later the FE surface)."""

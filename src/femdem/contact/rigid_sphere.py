@@ -1,0 +1,160 @@
+"""A rigid spherical impactor (a rock, a ball) hitting the discrete elements.
+
+Translation only (no spin: a rigid sphere under frictionless-centred contact forces; the friction moments on the
+impactor are not integrated, which is recorded in `torque` for output). Central differences like the DEM.
+One kernel pass per step over all spheres: each sphere's contact force is written by one iteration (no race),
+and the reaction on the impactor is summed serially afterwards, so results are deterministic.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numba import njit, prange
+
+from femdem.contact.sphere_law import ImpactorContact
+from femdem.errors import InputError
+
+
+@njit(parallel=True, cache=True)
+def impactor_forces(X, V, R, law, kd, e_star, mu, shear_ratio, x, v, omega, radius, dt,
+                    fs, force, torque, reaction):
+    """Add impactor contact forces to `force`, `torque` of the spheres; write the force on the impactor from
+    each sphere into `reaction` (n, 3) (zero where no contact). fs (n, 3): tangential force history on spheres.
+    """
+    n = x.shape[0]
+    for j in prange(n):
+        d0 = x[j, 0] - X[0]
+        d1 = x[j, 1] - X[1]
+        d2 = x[j, 2] - X[2]
+        dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        delta = R + radius[j] - dist
+        if delta <= 0.0:
+            fs[j, 0] = 0.0
+            fs[j, 1] = 0.0
+            fs[j, 2] = 0.0
+            reaction[j, 0] = 0.0
+            reaction[j, 1] = 0.0
+            reaction[j, 2] = 0.0
+            continue
+        n0 = d0 / dist
+        n1 = d1 / dist
+        n2 = d2 / dist
+        if law == 0:
+            kn = kd * radius[j]
+            fn = kn * delta
+        else:
+            r_eff = R * radius[j] / (R + radius[j])
+            fn = 4.0 / 3.0 * e_star * np.sqrt(r_eff) * delta**1.5
+            kn = 2.0 * e_star * np.sqrt(r_eff * delta)
+        # contact point at distance (r_j - delta/2) from the sphere centre, towards the impactor
+        lj = radius[j] - 0.5 * delta
+        # velocity of the sphere's contact point relative to the impactor
+        w0 = v[j, 0] - lj * (omega[j, 1] * n2 - omega[j, 2] * n1) - V[0]
+        w1 = v[j, 1] - lj * (omega[j, 2] * n0 - omega[j, 0] * n2) - V[1]
+        w2 = v[j, 2] - lj * (omega[j, 0] * n1 - omega[j, 1] * n0) - V[2]
+        wn = w0 * n0 + w1 * n1 + w2 * n2
+        kt = shear_ratio * kn
+        s0 = fs[j, 0] - kt * dt * (w0 - wn * n0)
+        s1 = fs[j, 1] - kt * dt * (w1 - wn * n1)
+        s2 = fs[j, 2] - kt * dt * (w2 - wn * n2)
+        sn = s0 * n0 + s1 * n1 + s2 * n2
+        s0 -= sn * n0
+        s1 -= sn * n1
+        s2 -= sn * n2
+        mag = np.sqrt(s0 * s0 + s1 * s1 + s2 * s2)
+        cap = mu * fn
+        if mag > cap:
+            s0 *= cap / mag
+            s1 *= cap / mag
+            s2 *= cap / mag
+        fs[j, 0] = s0
+        fs[j, 1] = s1
+        fs[j, 2] = s2
+        f0 = fn * n0 + s0
+        f1 = fn * n1 + s1
+        f2 = fn * n2 + s2
+        force[j, 0] += f0
+        force[j, 1] += f1
+        force[j, 2] += f2
+        # moment of the tangential force about the sphere centre: (-lj n) x f
+        torque[j, 0] += -lj * (n1 * f2 - n2 * f1)
+        torque[j, 1] += -lj * (n2 * f0 - n0 * f2)
+        torque[j, 2] += -lj * (n0 * f1 - n1 * f0)
+        reaction[j, 0] = -f0
+        reaction[j, 1] = -f1
+        reaction[j, 2] = -f2
+
+
+@dataclass(eq=False)
+class RigidSphereImpactor:
+    """A rigid sphere of mass `mass` [kg] and radius `radius` [m] at `position` [m] moving at `velocity` [m/s].
+
+    As for the spheres (leapfrog), `velocity` is the half-step velocity v(t - dt/2); before contact it is simply
+    the impact velocity."""
+
+    mass: float
+    radius: float
+    position: np.ndarray
+    velocity: np.ndarray
+    contact: ImpactorContact = field(default_factory=ImpactorContact)
+    gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    force: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    contacts: int = 0
+    _fs: np.ndarray | None = None
+    _reaction: np.ndarray | None = None
+
+    def __post_init__(self):
+        if not self.mass > 0:
+            raise InputError(f"impactor.mass = {self.mass:g}: must be > 0")
+        if not self.radius > 0:
+            raise InputError(f"impactor.radius = {self.radius:g}: must be > 0")
+        self.position = np.array(self.position, dtype=np.float64).reshape(3)
+        self.velocity = np.array(self.velocity, dtype=np.float64).reshape(3)
+        self.gravity = np.array(self.gravity, dtype=np.float64).reshape(3)
+
+    def check_start(self, particle_x: np.ndarray, particle_radius: np.ndarray) -> None:
+        """Refuse an impactor that starts inside the spheres or moves away from them (one-line InputError)."""
+        d = np.linalg.norm(particle_x - self.position, axis=1) - particle_radius - self.radius
+        if d.min() < 0.0:
+            raise InputError(f"impactor.position = {self.position.tolist()}: starts inside the target "
+                             f"(overlap {-d.min():.3g} m with sphere {int(d.argmin())})")
+        to_target = particle_x[int(d.argmin())] - self.position
+        if float(self.velocity @ to_target) <= 0.0:
+            raise InputError(f"impactor.velocity = {self.velocity.tolist()}: moves away from the target")
+
+    def add_forces(self, particle_x, particle_v, particle_omega, particle_radius, dt, force, torque) -> None:
+        """Contact forces at the current positions: added to the spheres' `force`/`torque`; the total on the
+        impactor is stored in `self.force` (plus gravity)."""
+        n = len(particle_radius)
+        if self._fs is None or len(self._fs) != n:
+            self._fs = np.zeros((n, 3))
+            self._reaction = np.zeros((n, 3))
+        c = self.contact
+        impactor_forces(self.position, self.velocity, self.radius, c.law_code, c.young_de * np.pi,
+                        c.effective_modulus, c.friction, c.shear_ratio, particle_x, particle_v, particle_omega,
+                        particle_radius, dt, self._fs, force, torque, self._reaction)
+        touching = np.flatnonzero(np.any(self._reaction != 0.0, axis=1))
+        self.contacts = len(touching)
+        self.force = self._reaction[touching].sum(axis=0) + self.mass * self.gravity
+
+    def advance(self, dt: float) -> None:
+        """Leapfrog step of the impactor with the force of the last `add_forces`."""
+        self.velocity = self.velocity + dt * self.force / self.mass
+        self.position = self.position + dt * self.velocity
+
+    def kinetic_energy(self) -> float:
+        return 0.5 * self.mass * float(self.velocity @ self.velocity)
+
+    def stable_step(self, particle_radius: np.ndarray, particle_mass: np.ndarray) -> float:
+        """Critical step of the stiffest impactor-sphere contact (linear law; Hertz at a 10 % overlap) [s]."""
+        c = self.contact
+        r = particle_radius
+        if c.law_code == 0:
+            k = c.young_de * np.pi * r
+        else:
+            r_eff = self.radius * r / (self.radius + r)
+            k = 2.0 * c.effective_modulus * np.sqrt(r_eff * 0.1 * r)
+        m_eff = particle_mass * self.mass / (particle_mass + self.mass)
+        return float(2.0 * np.sqrt(m_eff / k).min())
