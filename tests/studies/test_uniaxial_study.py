@@ -64,4 +64,6 @@ def test_study_outputs(calibrated):
         assert links.cells_dict["line"].shape == (summary["n_links"], 2)
         assert links.cell_data["damage"][0].max() == 1.0
     assert (out / "stress_strain.png").stat().st_size > 10_000
+    p, _ = read_params(out / "case.toml")               # the resolved input reads back as parameters
+    assert p.young_de == summary["params"]["young_de"]
     assert summary["strength_ratio"] == pytest.approx(summary["compressive_strength"] / summary["tensile_strength"])

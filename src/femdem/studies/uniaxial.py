@@ -157,12 +157,29 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
         summary["tensile_strength_half_rate"] = half.strength
         summary["rate_check_relative_change"] = abs(half.strength / ten.strength - 1.0)
     summary["wall_seconds"] = time.perf_counter() - t0
+    _write_resolved(outdir / "case.toml", params, density, hi - lo, model.n_particles, tension_rate,
+                    compression_rate, damping, rate_check)
     for res in (ten, com):
         np.savetxt(outdir / f"{res.mode}.csv", np.column_stack([res.strain, res.stress]), delimiter=",",
                    header="strain,stress_Pa", comments="")
         _write_vtk(outdir, res.mode, model, res)
     _plot(outdir / "stress_strain.png", ten, com)
     return summary
+
+
+def _write_resolved(path, params, density, size, n_particles, tension_rate, compression_rate, damping, rate_check):
+    """The fully resolved input of the study: the law parameters (readable by ``--params``) and the protocol."""
+    from femdem.materials.params_file import write_params
+
+    protocol = {"specimen_size_x": float(size[0]), "specimen_size_y": float(size[1]),
+                "specimen_size_z": float(size[2]), "n_particles": int(n_particles), "tension_rate": tension_rate,
+                "compression_rate": compression_rate, "damping": damping, "rate_check": bool(rate_check)}
+    write_params(path, params, density, calibration=None,
+                 comment="femdem study uniaxial: resolved input (SI units, angles in degrees)")
+    with open(path, "a") as fh:
+        fh.write("\n[study]\n")
+        for k, v in protocol.items():
+            fh.write(f"{k} = {str(v).lower() if isinstance(v, bool) else repr(v)}\n")
 
 
 def _write_vtk(outdir, mode, model, res):
