@@ -333,10 +333,6 @@ def _keep(tmp: Path, out: Path, what: str) -> Path:
 
 
 def _replace(tmp: Path, out: Path) -> None:
-    old = None
-    if out.exists():
-        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old-", dir=out.parent))
-        os.replace(out, old / out.name)
-    os.replace(tmp, out)
-    if old is not None:
-        shutil.rmtree(old, ignore_errors=True)
+    from femdem.io.output import replace_dir
+
+    replace_dir(tmp, out)
