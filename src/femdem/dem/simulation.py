@@ -32,16 +32,20 @@ class DEMSolver:
     damping : Cundall local damping coefficient d (0 for dynamics; ~0.4 for quasi-static tests)
     contacts : detect new contacts between unlinked spheres during the run
     contact_skin : Verlet skin relative to R_a + R_b
+    particle_weight : (n,) bridging weights (1 - alpha) of the particles, default 1; a contact between unlinked
+        spheres is weighted by the mean of both
     """
 
     def __init__(self, model: DEMModel, *, dt: float | None = None, dt_safety: float = 0.8, damping: float = 0.0,
-                 contacts: bool = True, contact_skin: float = 0.1, state: DEMState | None = None):
+                 contacts: bool = True, contact_skin: float = 0.1, state: DEMState | None = None,
+                 particle_weight: np.ndarray | None = None):
         if not 0.0 <= damping < 1.0:
             raise InputError(f"dem.damping = {damping:g}: must be in [0, 1)")
         self.model = model
         self.state = state if state is not None else initial_state(model)
         self.dt_critical = dem_critical_step(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass,
-                                             link_kr=model.link_kr, particle_inertia=model.particle_inertia)
+                                             link_weight=model.link_weight, link_kr=model.link_kr,
+                                             particle_inertia=model.particle_inertia)
         if dt is None:
             dt = stable_step(self.dt_critical, dt_safety)
         elif dt > self.dt_critical:
@@ -59,7 +63,8 @@ class DEMSolver:
         self._status = np.zeros(1, np.int64)
         self.detect_contacts = contacts
         self._link_keys = np.sort(model.link_pairs[:, 0] * n + model.link_pairs[:, 1])
-        self._particle_weight = np.ones(n)
+        self._particle_weight = (np.ones(n) if particle_weight is None
+                                 else np.ascontiguousarray(particle_weight, dtype=np.float64))
         self._skin_abs = contact_skin * float(model.particle_radius.min())
         self.contacts = (self._build_contacts(None) if contacts else
                          empty_contacts(n, self.state.particle_x, contact_skin))

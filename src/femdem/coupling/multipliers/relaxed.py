@@ -1,0 +1,22 @@
+"""``relaxed`` (seed §3.3): the multipliers of another variant divided by r before the correction.
+
+Each step then removes only 1/r of the displacement mismatch; the rest stays in the constraint and is met later
+(a displacement-level constraint cannot drift). The seed's best r is the number of DE layers across the overlap
+(`Bridging.de_layers`, the default).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem.coupling.multipliers import Multiplier
+
+
+class Relaxed(Multiplier):
+    def __init__(self, inner: Multiplier, relaxation: float):
+        self.inner = inner
+        self.relaxation = float(relaxation)
+        self.name = "relaxed" if inner.name == "exact" else f"relaxed_{inner.name}"
+
+    def solve(self, g: np.ndarray) -> np.ndarray:
+        return self.inner.solve(g) / self.relaxation

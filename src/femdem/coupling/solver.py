@@ -1,0 +1,255 @@
+r"""The coupled explicit step (seed §3.2, displacement form; derivation in docs/coupling.md §3).
+
+    (1) forces at t:   F_u = f_ext - alpha-weighted f_int(u)      F_d, T = (1 - alpha)-weighted links + contacts
+    (2) trial:         u~ = u + dt (v_u + dt F_u / M_u)           d~, theta~ likewise (leapfrog)
+    (3) residuals:     g^d = d~_c - K u~,   g^theta = theta~_c - H u~            (c: the coupled spheres)
+    (4) multipliers:   lambda = multiplier.solve(g)               (exactly: S lambda = g, S = dt^2 (M_c^-1 + G M_u^-1 G^T))
+    (5) corrections:   u = u~ + dt^2 M_u^-1 G^T lambda            d_c = d~_c - dt^2 m_c^-1 lambda^d
+                       theta_c = theta~_c - dt^2 J_c^-1 lambda^theta
+                       and the half-step velocities by the same amounts / dt
+
+The coupling force is -lambda on the sphere and +G^T lambda on the FE nodes: equal and opposite (sum_i N_i = 1,
+sum_i grad N_i = 0), so linear momentum is conserved for every multiplier variant. One global dt = safety x
+min(FE critical step, DE critical step of the weighted network).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.sparse as sp
+
+from femdem.coupling.bridging import Bridging
+from femdem.coupling.multipliers import ConstraintSystem, Multiplier, make_multiplier
+from femdem.coupling.operators import coupling_operators
+from femdem.dem.model import DEMModel
+from femdem.dem.model import build_model as build_dem_model
+from femdem.dem.simulation import DEMSolver
+from femdem.errors import InputError
+from femdem.fem import explicit as fex
+from femdem.fem.model import FEModel, FEState
+from femdem.fem.model import build_model as build_fe_model
+from femdem.solver.timestep import dem_critical_step
+
+#: default safety factor on the smaller critical step of the two regions
+SAFETY = 0.8
+
+
+@dataclass(frozen=True, eq=False)
+class CoupledModel:
+    """Time-invariant data of a coupled FE/DE model.
+
+    Attributes
+    ----------
+    fe : FEModel (alpha-weighted), dem : DEMModel ((1 - alpha)-weighted), bridging : Bridging
+    K, H : (3 n_dr, 3 n_nodes) CSR coupling operators; G : stacked [K; H] (K alone when rotations is False)
+    coupled : (n_dr,) coupled spheres
+    rotations : tie the rotations theta_j = H u as well as the translations
+    multiplier : Multiplier (built for this dt)
+    relaxation : r of the relaxed and penalty variants
+    dt, dt_fe, dt_de : the global step and both regions' critical steps [s]
+    """
+
+    fe: FEModel
+    dem: DEMModel
+    bridging: Bridging
+    K: sp.csr_matrix
+    H: sp.csr_matrix
+    G: sp.csr_matrix
+    GT: sp.csr_matrix
+    coupled: np.ndarray
+    rotations: bool
+    multiplier: Multiplier
+    relaxation: float
+    dt: float
+    dt_fe: float
+    dt_de: float
+    fe_inv_mass: np.ndarray      # (3 n_nodes,)
+    de_inv_mass: np.ndarray      # (n_c,) translations then rotations of the coupled spheres
+
+    @property
+    def n_coupled(self) -> int:
+        return len(self.coupled)
+
+
+def build_parts(bridging: Bridging, material, params, *, density: float, **fe_kwargs) -> tuple[FEModel, DEMModel]:
+    """The alpha-weighted FEModel on ``bridging.fe_mesh`` (`fe_kwargs`: BCs etc. of `femdem.fem.build_model`,
+    node indices of the kept mesh) and the (1 - alpha)-weighted DEMModel of ``bridging.particle_x``."""
+    fe = build_fe_model(bridging.fe_mesh, material, node_alpha=bridging.node_alpha, **fe_kwargs)
+    dem = build_dem_model(bridging.particle_x, bridging.particle_radius, params, density=density,
+                          particle_weight=bridging.particle_weight)
+    from dataclasses import replace
+
+    dem = replace(dem, link_weight=bridging.link_weight(dem.link_pairs))
+    return fe, dem
+
+
+def couple(fe: FEModel, dem: DEMModel, bridging: Bridging, *, multiplier: str = "exact",
+           relaxation: float | None = None, rotations: bool = True, dt: float | None = None,
+           safety: float = SAFETY) -> CoupledModel:
+    """Assemble the coupling of `fe` and `dem` over `bridging` (see the module docstring).
+
+    relaxation : r of ``relaxed``, ``relaxed_diagonal`` and ``penalty*`` (default: ``bridging.de_layers``, at least 1)
+    rotations : False ties the translations only
+    dt : global step; default `safety` x the smaller critical step
+    """
+    if not 0.0 < safety <= 1.0:
+        raise InputError(f"coupling.safety = {safety:g}: must be in (0, 1]")
+    dt_fe = fex.critical_time_step(fe)
+    dt_de = dem_critical_step(dem.link_pairs, dem.link_kn, dem.link_ks, dem.particle_mass,
+                              link_weight=dem.link_weight, link_kr=dem.link_kr, particle_inertia=dem.particle_inertia)
+    dt_max = min(dt_fe, dt_de)
+    if dt is None:
+        dt = safety * dt_max
+    elif not 0.0 < dt <= dt_max:
+        raise InputError(f"coupling.dt = {dt:g} s: must be in (0, {dt_max:.4g}] (the smaller critical step)")
+    c = bridging.coupled
+    K, H = coupling_operators(fe, bridging.coupled_elem, bridging.coupled_xi)
+    G = sp.vstack([K, H]).tocsr() if rotations else K
+    fe_inv = np.repeat(1.0 / fe.node_mass, 3)
+    de_inv = np.repeat(1.0 / dem.particle_mass[c], 3)
+    if rotations:
+        de_inv = np.concatenate([de_inv, np.repeat(1.0 / dem.particle_inertia[c], 3)])
+    r = max(1.0, bridging.de_layers) if relaxation is None else float(relaxation)
+    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r, n_translation=3 * len(c))
+    mult = make_multiplier(multiplier, system)
+    return CoupledModel(fe=fe, dem=dem, bridging=bridging, K=K, H=H, G=G, GT=G.T.tocsr(), coupled=c,
+                        rotations=rotations, multiplier=mult, relaxation=r, dt=float(dt), dt_fe=dt_fe, dt_de=dt_de,
+                        fe_inv_mass=fe_inv, de_inv_mass=de_inv)
+
+
+class CoupledSolver:
+    """Explicit dynamics of a `CoupledModel`: drives a `DEMSolver` and the FE step functions.
+
+    State: ``fe_state`` (FEState: u(t), v(t - dt/2)) and ``dem.state`` (DEMState). Energy bookkeeping (all
+    weighted, time-centred so that central differences conserve their sum exactly for a linear system):
+    ``energy()`` after a step returns the kinetic and elastic energy of each region at the start of that step,
+    the accumulated work of the multipliers on each side, and the total momentum.
+    """
+
+    def __init__(self, model: CoupledModel, *, damping: float = 0.0, contacts: bool = False):
+        self.model = model
+        self.dt = model.dt
+        self.dem = DEMSolver(model.dem, dt=model.dt, damping=damping, contacts=contacts,
+                             particle_weight=model.bridging.particle_weight)
+        self.fe_state = FEState.zeros(model.fe)
+        self.fe_work = fex.FEWork.for_model(model.fe)
+        nc = model.n_coupled
+        self.lam = np.zeros(model.G.shape[0])
+        self.g = np.zeros(model.G.shape[0])
+        self.work_de = 0.0          # work of the multipliers on the spheres [J]
+        self.work_fe = 0.0          # ... on the FE nodes [J]
+        self._x0c = model.dem.particle_x0[model.coupled]
+        self._nt = 3 * nc
+        self._record = False
+        self._elastic = (0.0, 0.0)
+        self._energy = {}
+        self.multiplier_seconds = 0.0
+        self.timing = False
+
+    # --- the step ------------------------------------------------------------------------------------
+    def step(self, record: bool = False):
+        """Advance one coupled step; with `record`, the energies at the start of the step are kept."""
+        m, dt, fe, s = self.model, self.dt, self.model.fe, self.fe_state
+        ds, c = self.dem.state, self.model.coupled
+        # (1) forces at t
+        f_u = fex.total_force(fe, s, self.fe_work)
+        self.dem.compute_forces()
+        if record:
+            self._elastic = (self._fe_strain_energy(), self.dem.elastic_energy())
+        v_u0, v_d0, w_d0 = s.node_v.copy(), ds.particle_v[c], ds.particle_omega[c]
+        if record:
+            v_all0, w_all0 = ds.particle_v.copy(), ds.particle_omega.copy()
+        # (2) trial displacements
+        u = fex.trial_displacement(fe, s, f_u, dt, self.fe_work.u_trial)
+        self.dem.advance()
+        # (3) residuals g = [d~ - K u~ ; theta~ - H u~]
+        if self.timing:
+            import time
+            t0 = time.perf_counter()
+        Gu = m.G @ u.reshape(-1)
+        g = self.g
+        g[:self._nt] = (ds.particle_x[c] - self._x0c).reshape(-1) - Gu[:self._nt]
+        if m.rotations:
+            g[self._nt:] = ds.particle_theta[c].reshape(-1) - Gu[self._nt:]
+        # (4) multipliers
+        lam = m.multiplier.solve(g)
+        # (5) corrections of u, d, theta and of the half-step velocities
+        du = (dt * dt) * m.fe_inv_mass * (m.GT @ lam)
+        u.reshape(-1)[:] += du
+        corr = (dt * dt) * m.de_inv_mass * lam
+        ld = corr[:self._nt].reshape(-1, 3)
+        ds.particle_x[c] -= ld
+        ds.particle_v[c] -= ld / dt
+        if m.rotations:
+            lw = corr[self._nt:].reshape(-1, 3)
+            ds.particle_theta[c] -= lw
+            ds.particle_omega[c] -= lw / dt
+        if self.timing:
+            self.multiplier_seconds += time.perf_counter() - t0
+        fex.enforce_bcs(fe, s.time, dt, s.node_u, u)
+        fex.commit(s, u, dt)
+        self.dem.update_contacts()
+        # multiplier work, W = F(t) . (x(t+dt) - x(t-dt)) / 2 on each side
+        self.lam = lam
+        vd = (ds.particle_v[c] + v_d0).reshape(-1)
+        self.work_de -= 0.5 * dt * float(lam[:self._nt] @ vd)
+        if m.rotations:
+            self.work_de -= 0.5 * dt * float(lam[self._nt:] @ (ds.particle_omega[c] + w_d0).reshape(-1))
+        self.work_fe += 0.5 * dt * float(lam @ (m.G @ (s.node_v + v_u0).reshape(-1)))
+        if record:
+            e_fe, e_de = self._elastic
+            self._energy = {
+                "time": s.time - dt,
+                "fe_kinetic": fex.kinetic_energy(fe, v_u0, s.node_v),
+                "fe_elastic": e_fe,
+                "de_kinetic": self._de_kinetic(v_all0, w_all0),
+                "de_elastic": e_de,
+            }
+
+    def run(self, n_steps: int, record_every: int = 0, callback=None):
+        """`n_steps` steps; ``callback(solver)`` after each recorded step (every `record_every` steps)."""
+        for k in range(n_steps):
+            rec = record_every > 0 and k % record_every == 0
+            self.step(record=rec)
+            if rec and callback is not None:
+                callback(self)
+
+    # --- diagnostics ---------------------------------------------------------------------------------
+    def _fe_strain_energy(self) -> float:
+        f = np.empty_like(self.fe_state.node_u)
+        fex.fe_internal_force(self.model.fe, self.fe_state.node_u, f, self.fe_work)
+        return fex.strain_energy(self.fe_state.node_u, f)
+
+    def _de_kinetic(self, v_before, w_before) -> float:
+        """Time-centred 1/2 m v(t - dt/2) . v(t + dt/2) + 1/2 J w(t - dt/2) . w(t + dt/2) of the spheres [J]."""
+        m, ds = self.model.dem, self.dem.state
+        return float(0.5 * np.einsum("p,pk,pk->", m.particle_mass, v_before, ds.particle_v)
+                     + 0.5 * np.einsum("p,pk,pk->", m.particle_inertia, w_before, ds.particle_omega))
+
+    def energy(self) -> dict:
+        """The energies recorded by the last ``step(record=True)`` [J], the multiplier work so far [J] and the
+        total momentum at t + dt/2 [kg m/s]."""
+        e = dict(self._energy)
+        e["multiplier_work_de"] = self.work_de
+        e["multiplier_work_fe"] = self.work_fe
+        e["multiplier_work"] = self.work_de + self.work_fe
+        e["total"] = e.get("fe_kinetic", 0.0) + e.get("fe_elastic", 0.0) + e.get("de_kinetic", 0.0) \
+            + e.get("de_elastic", 0.0)
+        p = self.momentum()
+        e.update(momentum_x=p[0], momentum_y=p[1], momentum_z=p[2])
+        return e
+
+    def momentum(self) -> np.ndarray:
+        """Total linear momentum sum M v + sum m v (weighted masses, half-step velocities) [kg m/s]."""
+        return (self.model.fe.node_mass @ self.fe_state.node_v
+                + self.model.dem.particle_mass @ self.dem.state.particle_v)
+
+    def constraint_residual(self) -> tuple[float, float]:
+        """max |d_c - K u| [m] and max |theta_c - H u| [rad] at the current state."""
+        m, ds = self.model, self.dem.state
+        c = m.coupled
+        gd = (ds.particle_x[c] - self._x0c).reshape(-1) - m.K @ self.fe_state.node_u.reshape(-1)
+        gw = ds.particle_theta[c].reshape(-1) - m.H @ self.fe_state.node_u.reshape(-1)
+        return float(np.abs(gd).max(initial=0.0)), float(np.abs(gw).max(initial=0.0))
