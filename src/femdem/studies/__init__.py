@@ -11,4 +11,5 @@ Each study module provides
 STUDIES = {
     "uniaxial": "femdem.studies.uniaxial",
     "fe-wave": "femdem.studies.fe_wave",
+    "patch": "femdem.studies.patch",
 }
