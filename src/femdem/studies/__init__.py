@@ -12,4 +12,5 @@ STUDIES = {
     "uniaxial": "femdem.studies.uniaxial",
     "fe-wave": "femdem.studies.fe_wave",
     "patch": "femdem.studies.patch",
+    "rotation": "femdem.studies.rotation",
 }
