@@ -65,7 +65,7 @@ def strain_field(particle_x: np.ndarray, particle_radius: np.ndarray, amplitude:
 
 def _set_threads(threads: int | None) -> int:
     # OpenMP threads that spin while they wait (libgomp's default) lose several times over on a machine whose
-    # cores are shared with other jobs; passive waiting costs nothing measurable on an idle one. This only
+    # cores are shared with other jobs (measured here: 400-700 vs 50-100 ns per interaction-step). This only
     # acts if the omp layer has not started yet in this process, and never overrides the user's setting.
     os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     import numba
@@ -246,14 +246,16 @@ def run(args) -> dict:
     model = solver.model
     n, m = model.n_particles, model.n_links
     solver.step()                                   # first step outside the timing (first touch of buffers)
-    batches = []
+    batches, cpu = [], []
     rebuilds = 0
     for _ in range(args.repeats):
         before = solver.contacts
+        c0 = time.process_time()
         t0 = time.perf_counter()
         for _ in range(args.steps):
             solver.step()
         batches.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
         rebuilds += solver.contacts is not before
     n_contacts = solver.contacts.n
     interactions = m + n_contacts
@@ -263,9 +265,12 @@ def run(args) -> dict:
         "ns_per_interaction_step": best / (args.steps * interactions) * 1e9,
         "ns_per_interaction_step_median": float(np.median(batches)) / (args.steps * interactions) * 1e9,
         "seconds_per_step": best / args.steps,
+        # CPU seconds of all threads in the least-CPU batch: with 1 thread, what an idle machine would take
+        "cpu_ns_per_interaction_step": min(cpu) / (args.steps * interactions) * 1e9,
         "seconds_batches": batches, "repeats": args.repeats,
         "links": m, "contacts": n_contacts, "coordination": model.coordination, "gamma": args.gamma,
         "threads": threads, "threading_layer": numba.threading_layer(),
+        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", ""),
         "dt": solver.dt, "compile_seconds": compile_s, "link_search_seconds": link_s,
         "contact_rebuild_batches": rebuilds,
     }
