@@ -4,7 +4,7 @@ Inputs: the DE region (a `femdem.dem.regions.Region`, signed distance negative i
 it, a packing and the overlap width in FE element layers n. With
 
     d(x) = de_region.signed_distance(x)          (exact Euclidean distance to the DE region, > 0 outside)
-    h    = median extent, along the region's outward normal, of the kept elements that touch the interface
+    h    = median extent, along the region's outward normal, of the kept elements with a face on the interface
     w    = n h                                   (overlap width)
 
 - the FE part keeps the elements whose centroid lies outside the DE region (d > 0): the overlap and beyond;
@@ -142,7 +142,11 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
     node_d = de_region.signed_distance(fe_mesh.node_x)
     # element size across the interface: extent along the outward normal of the first element layer
     xe = fe_mesh.node_x[fe_mesh.elem_nodes]
-    first = np.flatnonzero((node_d[fe_mesh.elem_nodes] <= eps).any(axis=1))
+    on_face = (node_d[fe_mesh.elem_nodes] <= eps).sum(axis=1)
+    n_face = fe_mesh.elem_type.module.FACES.shape[1]
+    first = np.flatnonzero(on_face >= n_face)          # elements with a whole face on the interface
+    if len(first) == 0:                                # an interface that cuts through elements
+        first = np.flatnonzero(on_face > 0)
     require(len(first) > 0, "coupling: no FE element touches the DE region (the interface has no elements)")
     normal = de_region.normal(xe[first].mean(axis=1))
     proj = np.einsum("epk,ek->ep", xe[first], normal)

@@ -13,4 +13,5 @@ STUDIES = {
     "fe-wave": "femdem.studies.fe_wave",
     "patch": "femdem.studies.patch",
     "rotation": "femdem.studies.rotation",
+    "reflection": "femdem.studies.reflection",
 }

@@ -1,0 +1,353 @@
+r"""``femdem study reflection``: spurious reflected energy against the overlap width (the seed's Table 1).
+
+Protocol (the seed does not publish its own; this one is stated in full in docs/coupling.md §6):
+
+- a prismatic bar along x, square cross-section b = ``width`` mean diameters (4: 8 mm; round(b/h) FE elements
+  across), DE region 0 <= x <= L_de, an
+  overlap of n in {0, 3, 6, 9} FE element layers, then FE to the end L; FE elements of length h = ``ratio``
+  mean DE diameters; one mesh and one packing for every n (the packing fills the DE region and the widest
+  overlap; each coupled model keeps the spheres with x <= L_de + n h);
+- quasi-1D (uniaxial strain): every FE node held laterally, spheres
+  touching a lateral face held in that direction; elastic materials, no damping, no contact detection;
+- the pulse is born in the DE part: the spheres touching x = 0 get a half-sine velocity V sin(pi t / T) for
+  0 < t < T, then stay fixed. ``pulse`` = c T / h (c: the FE P-wave speed): 2 by default, so its spectrum
+  (main lobe to ~1.5 / T) reaches well past the FE mesh's cut-off 2c/h (lumped linear elements); the low-frequency
+  pulse has ``low_pulse`` = 12, resolved by the mesh;
+- reflected energy: the energy of the difference between the coupled field and the field of a pure-DEM bar cut
+  from the same packing (all spheres to x = L), over the spheres of the DE-only part x < L_de - D and the links
+  between them, at t_m = (L_de + n h + c T + 2 h) / c: the incident pulse has then crossed the overlap and the
+  spurious wave has not yet come back to the interface (both runs are linear and identical until the pulse
+  reaches the overlap, so the difference *is* the spurious wave; the packing's own back-scatter cancels);
+- ``reflected_fraction`` = that / incident energy (the pure-DEM bar's energy after the drive); ``attenuation_percent``
+  = 100 (1 - R_method / R_exact) at the same n;
+- ``low_frequency_loss_percent`` = 100 (E_inc - E(t_m)) / E_inc of the coupled model under the long pulse: the
+  energy the interface dissipates (the weighted total energy is conserved by ``exact``);
+- n = 0: no overlap; the spheres touching the interface plane are tied to the FE face (`coupling.bridging`).
+
+Outputs: summary.json, table.md (beside the seed's Table 1), history.csv (spurious energy against time),
+energy_histories.png, attenuation.png, and a sensitivity block (pulse width, FE/DE size ratio) without --quick.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from femdem.errors import InputError
+
+DESCRIPTION = "spurious reflection at the FE/DE overlap against its width (the seed's Table 1)"
+
+METHODS = ("exact", "diagonal", "relaxed", "relaxed_diagonal")
+SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0, 56, 82, 84],
+              "relaxed_diagonal": [0, 94, 96, 98]}
+
+FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "ratio": 4.0, "layers": "0,3,6,9", "pulse": 2.0,
+        "low_pulse": 12.0, "velocity": 1.0, "de_length": 14.0, "fe_length": 10.0, "sensitivity": 1,
+        "width": 4.0}
+QUICK = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "ratio": 3.0, "layers": "0,3", "pulse": 2.0,
+         "low_pulse": 8.0, "velocity": 1.0, "de_length": 9.0, "fe_length": 7.0, "sensitivity": 0,
+        "width": 4.0}
+
+
+def add_arguments(parser):
+    pass
+
+
+def parse_options(options: dict, quick: bool) -> dict:
+    out = dict(QUICK if quick else FULL)
+    for key, raw in options.items():
+        if key not in out:
+            raise InputError(f"--set {key}: unknown option (known: {', '.join(out)})")
+        kind = type(out[key])
+        try:
+            out[key] = kind(raw)
+        except ValueError:
+            raise InputError(f"--set {key}={raw}: must be {kind.__name__}") from None
+    try:
+        layers = [int(v) for v in str(out["layers"]).split(",")]
+    except ValueError:
+        raise InputError(f"--set layers={out['layers']}: must be integers separated by commas") from None
+    if not layers or min(layers) < 0:
+        raise InputError(f"--set layers={out['layers']}: must be integers >= 0")
+    out["layer_list"] = sorted(set(layers))
+    for key in ("radius", "ratio", "width", "pulse", "low_pulse", "velocity", "de_length", "fe_length"):
+        if not out[key] > 0:
+            raise InputError(f"--set {key}={out[key]}: must be > 0")
+    n = max(out["layer_list"])
+    for p in (out["pulse"], out["low_pulse"]):
+        if out["de_length"] <= (n + p + 2.0) / 2.0 + 1.0:
+            raise InputError(f"--set de_length={out['de_length']:g}: must exceed (layers + pulse + 2)/2 + 1 = "
+                             f"{(n + p + 2.0) / 2.0 + 1.0:g} elements, or the spurious wave returns before t_m")
+        if out["fe_length"] <= p / 2.0 + 2.0:
+            raise InputError(f"--set fe_length={out['fe_length']:g}: must exceed pulse/2 + 2 elements")
+    return out
+
+
+def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
+    return reflection_study(Path(outdir), parse_options(options, quick))
+
+
+# ------------------------------------------------------------------------------------------------ the bar
+class Bar:
+    """One mesh and one packing of the bar; coupled models for each overlap width."""
+
+    def __init__(self, opts: dict):
+        from femdem import fem
+        from femdem.dem.packing import pack_region
+        from femdem.dem.regions import Box
+        from femdem.studies.patch import elastic_params
+
+        self.opts = opts
+        D = 2.0 * opts["radius"]
+        h = opts["ratio"] * D
+        self.h, self.D = h, D
+        n_de, n_fe, n_max = opts["de_length"], opts["fe_length"], max(opts["layer_list"])
+        self.n_elem = int(round(n_de + n_max + n_fe))
+        self.L_de = n_de * h
+        self.L = self.n_elem * h
+        b = self.b = opts["width"] * D
+        across = max(1, int(round(b / h)))
+        self.mesh = fem.box_mesh([0, 0, 0], [self.L, b, b], counts=(self.n_elem, across, across))
+        self.region = Box((0.0, 0.0, 0.0), (self.L_de, b, b))
+        pk = pack_region(Box((0.0, 0.0, 0.0), (self.L, b, b)), opts["radius"], opts["spread"], seed=opts["seed"])
+        self.x, self.r = pk.particle_x, pk.particle_radius
+        self.material = fem.LinearElastic(34e9, 0.2, 2400.0)
+        self.params = elastic_params()
+        self.density = 2400.0 * b * b * self.L / float(np.sum(4.0 / 3.0 * np.pi * self.r**3))
+        self.c = self.material.dilatational_speed
+        # the measured DE-only spheres (packing indices) and their links
+        self.probe = np.flatnonzero(self.x[:, 0] < self.L_de - D)
+
+    def coupled(self, n: int, method: str, dt=None):
+        from femdem import fem
+        from femdem.coupling import bridging_domain, build_parts, couple
+
+        br = bridging_domain(self.region, self.mesh, self.x, self.r, n)
+        lateral = fem.Fixed(np.arange(br.fe_mesh.n_nodes), (1, 2))
+        fe, dem = build_parts(br, self.material, self.params, density=self.density, fixed=[lateral])
+        return couple(fe, dem, br, multiplier=method, dt=dt)
+
+    def pure_dem(self):
+        from femdem.dem.model import build_model
+
+        return build_model(self.x, self.r, self.params, density=self.density)
+
+    def hold(self, solver_dem, x, r):
+        """Lateral rollers on the spheres touching a lateral face; the driven spheres at x = 0."""
+        b = self.b
+        for axis in (1, 2):
+            touch = (x[:, axis] < 1.05 * r) | (x[:, axis] > b - 1.05 * r)
+            solver_dem.fixed[touch, axis] = True
+        drive = x[:, 0] < 1.05 * r
+        solver_dem.fixed[drive, 0] = True
+        return drive
+
+
+def _half_sine(V, T):
+    return lambda t: V * np.sin(np.pi * t / T) if 0.0 < t < T else 0.0
+
+
+def _probe_stiffness(bar: Bar, dem_model):
+    """Link-network stiffness of the links between probe spheres (6 dofs per probe sphere)."""
+    from femdem.dem.stiffness import link_network_stiffness
+
+    pos = -np.ones(len(bar.x), np.int64)
+    pos[bar.probe] = np.arange(len(bar.probe))
+    pairs = dem_model.link_pairs
+    sel = (pos[pairs[:, 0]] >= 0) & (pos[pairs[:, 1]] >= 0)
+    return link_network_stiffness(bar.x[bar.probe], bar.r[bar.probe], pos[pairs[sel]], dem_model.link_kn[sel],
+                                  dem_model.link_ks[sel], None)
+
+
+def _snapshot(state, idx):
+    return (np.concatenate([state.particle_x[idx] - 0.0, state.particle_theta[idx]], axis=1),
+            np.concatenate([state.particle_v[idx], state.particle_omega[idx]], axis=1))
+
+
+def _diff_energy(Kp, mass6, a, b):
+    dq = (a[0] - b[0]).reshape(-1)
+    dv = (a[1] - b[1]).reshape(-1)
+    return 0.5 * float(dq @ (Kp @ dq)) + 0.5 * float(mass6 @ (dv * dv))
+
+
+def run_reference(bar: Bar, dt: float, T: float, n_steps: int, record: np.ndarray):
+    """Pure-DEM bar: probe snapshots at the recorded steps and the incident energy."""
+    from femdem.dem.simulation import DEMSolver
+
+    model = bar.pure_dem()
+    s = DEMSolver(model, dt=dt, contacts=False)
+    drive = bar.hold(s, bar.x, bar.r)
+    pulse = _half_sine(bar.opts["velocity"], T)
+    snaps = {}
+    e_inc = None
+    for k in range(n_steps):
+        s.v_fixed[drive, 0] = pulse((k + 0.5) * dt)
+        s.compute_forces()
+        if e_inc is None and k * dt > T + 2 * dt:
+            el = s.elastic_energy()
+            v0 = s.state.particle_v.copy(), s.state.particle_omega.copy()
+            s.advance()
+            e_inc = el + 0.5 * float(np.einsum("p,pk,pk->", model.particle_mass, v0[0], s.state.particle_v)
+                                     + np.einsum("p,pk,pk->", model.particle_inertia, v0[1], s.state.particle_omega))
+        else:
+            s.advance()
+        if k in record:
+            snaps[k] = _snapshot(s.state, bar.probe)
+    return model, snaps, e_inc
+
+
+def run_coupled(bar: Bar, model, T: float, n_steps: int, record: np.ndarray):
+    from femdem.coupling import CoupledSolver
+
+    sol = CoupledSolver(model)
+    br = model.bridging
+    drive = bar.hold(sol.dem, br.particle_x, br.particle_radius)
+    pulse = _half_sine(bar.opts["velocity"], T)
+    # probe spheres in the coupled model's numbering
+    where = -np.ones(len(bar.x), np.int64)
+    where[br.particle_index] = np.arange(len(br.particle_index))
+    idx = where[bar.probe]
+    snaps = {}
+    energy = None
+    for k in range(n_steps):
+        sol.dem.v_fixed[drive, 0] = pulse((k + 0.5) * model.dt)
+        last = k == n_steps - 1
+        sol.step(record=last)
+        if k in record:
+            snaps[k] = _snapshot(sol.dem.state, idx)
+        if last:
+            energy = sol.energy()
+    return snaps, energy
+
+
+def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_rows: list):
+    """R[method][n] and the interface loss [method][n] for one pulse width (in FE element lengths)."""
+    models = {(n, m): bar.coupled(n, m) for n in layers for m in methods}
+    dt = min(mod.dt for mod in models.values())
+    T = pulse_h * bar.h / bar.c
+    t_m = {n: (bar.L_de + n * bar.h + bar.c * T + 2 * bar.h) / bar.c for n in layers}
+    n_steps = int(np.ceil(max(t_m.values()) / dt)) + 1
+    every = max(1, n_steps // 120)
+    record = set(range(0, n_steps, every)) | {int(round(t_m[n] / dt)) for n in layers}
+    ref_model, ref, e_inc = run_reference(bar, dt, T, n_steps, record)
+    Kp = _probe_stiffness(bar, ref_model)
+    mass6 = np.concatenate([np.repeat(ref_model.particle_mass[bar.probe, None], 3, axis=1),
+                            np.repeat(ref_model.particle_inertia[bar.probe, None], 3, axis=1)], axis=1).reshape(-1)
+    refl, loss = {m: {} for m in methods}, {m: {} for m in methods}
+    for n in layers:
+        k_m = int(round(t_m[n] / dt))
+        for m in methods:
+            model = bar.coupled(n, m, dt=dt)
+            snaps, energy = run_coupled(bar, model, T, k_m + 1, record)
+            refl[m][n] = _diff_energy(Kp, mass6, snaps[k_m], ref[k_m]) / e_inc
+            loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
+            for k in sorted(snaps):
+                hist_rows.append((label, n, METHODS.index(m) if m in METHODS else -1, k * dt,
+                                  _diff_energy(Kp, mass6, snaps[k], ref[k]) / e_inc))
+    info = {"dt": dt, "pulse_duration": T, "steps": n_steps, "incident_energy": e_inc,
+            "measure_time": {str(n): t_m[n] for n in layers}}
+    return refl, loss, info
+
+
+def attenuation(refl: dict, methods, layers) -> dict:
+    return {m: {str(n): 100.0 * (1.0 - refl[m][n] / refl["exact"][n]) for n in layers} for m in methods}
+
+
+def reflection_study(outdir: Path, opts: dict) -> dict:
+    t0 = time.perf_counter()
+    bar = Bar(opts)
+    layers = opts["layer_list"]
+    rows: list = []
+    refl, loss, info = reflection_runs(bar, layers, METHODS, opts["pulse"], "high", rows)
+    low_refl, low_loss, low_info = reflection_runs(bar, layers, METHODS, opts["low_pulse"], "low", rows)
+    att = attenuation(refl, METHODS, layers)
+    summary = {
+        "attenuation_percent": att,
+        "reflected_fraction": {m: {str(n): refl[m][n] for n in layers} for m in METHODS},
+        "low_frequency_loss_percent": {m: {str(n): low_loss[m][n] for n in layers} for m in METHODS},
+        "low_frequency_reflected_fraction": {m: {str(n): low_refl[m][n] for n in layers} for m in METHODS},
+        "high_frequency_loss_percent": {m: {str(n): loss[m][n] for n in layers} for m in METHODS},
+        "seed_attenuation_percent": SEED_TABLE,
+        "protocol": {"fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h, "mean_diameter": bar.D,
+                     "pulse_in_elements": opts["pulse"], "low_pulse_in_elements": opts["low_pulse"],
+                     "de_length": bar.L_de, "bar_length": bar.L, "cross_section": bar.b,
+                     "fe_cutoff_frequency": 2 * bar.c / bar.h / (2 * np.pi), "pulse_frequency": 1 / info["pulse_duration"],
+                     "spheres": int(len(bar.r)), "probe_spheres": int(len(bar.probe)), "high": info, "low": low_info},
+    }
+    if opts["sensitivity"]:
+        sens = {}
+        n_s = [n for n in layers if n > 0][-2:] or layers
+        for label, change in (("pulse_x2", {"pulse": 2 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
+                              ("ratio_8", {"ratio": 8.0})):
+            o = dict(opts, **change)
+            b = Bar(o)
+            r_s, _, _ = reflection_runs(b, n_s, METHODS, o["pulse"], label, [])
+            sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
+                           "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS}}
+        summary["sensitivity"] = sens
+    summary["seconds"] = time.perf_counter() - t0
+    _write(outdir, summary, rows, layers, opts)
+    return summary
+
+
+def _write(outdir: Path, summary: dict, rows: list, layers, opts):
+    import csv
+
+    with open(outdir / "history.csv", "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["pulse", "layers", "method", "time", "spurious_energy_fraction"])
+        for lab, n, m, t, e in rows:
+            w.writerow([lab, n, m, f"{t:.8g}", f"{e:.8g}"])
+    att, refl = summary["attenuation_percent"], summary["reflected_fraction"]
+    lines = ["| method | " + " | ".join(f"n = {n}" for n in layers) + " |",
+             "|---|" + "---|" * len(layers)]
+    for m in METHODS:
+        cells = []
+        for n in layers:
+            seed = SEED_TABLE[m][[0, 3, 6, 9].index(n)] if n in (0, 3, 6, 9) else None
+            s = f" (seed {seed} %)" if seed is not None else ""
+            cells.append(f"{att[m][str(n)]:.1f} %{s}, R = {refl[m][str(n)]:.2e}")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("| method (long pulse) | " + " | ".join(f"loss n = {n}" for n in layers) + " |")
+    lines.append("|---|" + "---|" * len(layers))
+    for m in METHODS:
+        lines.append(f"| {m} | " + " | ".join(f"{summary['low_frequency_loss_percent'][m][str(n)]:.3f} %"
+                                               for n in layers) + " |")
+    (outdir / "table.md").write_text("\n".join(lines) + "\n")
+    (outdir / "case.toml").write_text("# femdem study reflection: fully resolved input\n[study]\n"
+                                      "name = \"reflection\"\n" + "".join(f"{k} = {v!r}\n" for k, v in opts.items()
+                                                                        if k != "layer_list"))
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(layers), figsize=(3.2 * len(layers), 3.2), squeeze=False)
+    for j, n in enumerate(layers):
+        ax = axes[0, j]
+        for mi, m in enumerate(METHODS):
+            pts = [(t, e) for lab, nn, mm, t, e in rows if lab == "high" and nn == n and mm == mi]
+            if pts:
+                t, e = zip(*pts)
+                ax.semilogy(np.array(t) * 1e6, np.maximum(e, 1e-12), label=m)
+        ax.set_title(f"n = {n} layers")
+        ax.set_xlabel("t [us]")
+        if j == 0:
+            ax.set_ylabel("spurious energy in DE part / E_inc")
+            ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(outdir / "energy_histories.png", dpi=110)
+    plt.close(fig)
+    fig, ax = plt.subplots(figsize=(5, 3.6))
+    for m in METHODS:
+        ax.plot(layers, [att[m][str(n)] for n in layers], "o-", label=f"{m} (femdem)")
+        ax.plot([0, 3, 6, 9], SEED_TABLE[m], "x:", color=ax.lines[-1].get_color(), label=f"{m} (seed)")
+    ax.set_xlabel("FE element layers in the overlap")
+    ax.set_ylabel("attenuation vs exact [%]")
+    ax.legend(fontsize=6)
+    fig.tight_layout()
+    fig.savefig(outdir / "attenuation.png", dpi=110)
+    plt.close(fig)

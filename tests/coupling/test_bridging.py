@@ -1,0 +1,82 @@
+"""Regions, weights and bad inputs of the bridging domain."""
+
+import numpy as np
+import pytest
+
+from femdem import fem
+from femdem.coupling import bridging_domain
+from femdem.dem.regions import Box
+from femdem.errors import InputError
+
+
+def test_alpha_linear_across_the_overlap_and_weights(block):
+    br, fe, dem, mat = block
+    h = br.elem_size
+    np.testing.assert_allclose(h, 4e-3, rtol=1e-12)
+    d = br.de_region.signed_distance(br.fe_mesh.node_x)
+    np.testing.assert_allclose(br.node_alpha, np.clip(d / h, br.floor, 1.0), rtol=0, atol=1e-14)
+    # spheres: alpha interpolated, in [0, 1]; weights 1 - alpha with the floor
+    assert br.particle_alpha.min() >= 0.0 and br.particle_alpha.max() <= 1.0
+    np.testing.assert_allclose(br.particle_weight, np.maximum(1 - br.particle_alpha, br.floor), rtol=0, atol=0)
+    # DE-only spheres (inside the core) weigh 1; every coupled sphere lies in the overlap
+    core = br.de_region.signed_distance(br.particle_x) < 0
+    assert (br.particle_weight[core] == 1.0).all()
+    assert set(br.coupled) == set(np.flatnonzero(~core))
+    # link weights at the mid-points; the DE model carries them
+    assert dem.link_weight.min() >= br.floor and dem.link_weight.max() <= 1.0
+    assert np.ptp(dem.link_weight) > 0.5
+    assert 1.5 < br.de_layers < 2.5        # ~2 layers of 2 mm spheres across one 4 mm element
+
+
+def test_alpha_continuous_across_elements(block):
+    br = block[0]
+    # points on shared faces evaluate to the same alpha from both sides (shape-function interpolation)
+    x = np.array([[1.5e-3, 12e-3, 12e-3], [4e-3, 12.3e-3, 9.1e-3], [20.5e-3, 4e-3, 4e-3]])
+    a = br.alpha_at(x)
+    np.testing.assert_allclose(a, np.clip(br.de_region.signed_distance(x) / br.width, br.floor, 1.0),
+                               rtol=0, atol=1e-12)
+
+
+def _setup(n=1, lo=2, hi=4, pack=(1, 5)):
+    mesh = fem.box_mesh([0, 0, 0], [24e-3] * 3, counts=(6, 6, 6))
+    core = Box((lo * 4e-3,) * 3, (hi * 4e-3,) * 3)
+    rng = np.random.default_rng(0)
+    x = rng.uniform(pack[0] * 4e-3, pack[1] * 4e-3, (300, 3))
+    return mesh, core, x, np.full(300, 1e-3)
+
+
+def test_de_region_outside_the_mesh():
+    mesh, _, x, r = _setup()
+    with pytest.raises(InputError, match="outside the FE mesh"):
+        bridging_domain(Box((30e-3,) * 3, (40e-3,) * 3), mesh, x, r, 1)
+
+
+def test_overlap_without_spheres():
+    mesh, core, x, r = _setup()
+    inner = x[core.signed_distance(x) < 0]
+    with pytest.raises(InputError, match="contains no sphere"):
+        bridging_domain(core, mesh, inner, np.full(len(inner), 1e-3), 1)
+
+
+def test_sphere_of_the_overlap_outside_every_element():
+    mesh, core, x, r = _setup()
+    # a hole in the mesh where the overlap should be
+    holed, _ = fem.remove_elements(mesh, fem.in_box([4e-3] * 3, [8e-3] * 3))
+    with pytest.raises(InputError, match="outside every FE element"):
+        bridging_domain(core, holed, x, r, 1)
+
+
+def test_bad_layer_count():
+    mesh, core, x, r = _setup()
+    with pytest.raises(InputError, match="coupling.layers"):
+        bridging_domain(core, mesh, x, r, -1)
+
+
+def test_zero_layers_ties_the_spheres_touching_the_interface():
+    mesh, core, x, r = _setup()
+    inner = x[core.signed_distance(x) < 0]
+    br = bridging_domain(core, mesh, inner, np.full(len(inner), 1e-3), 0)
+    d = core.signed_distance(br.particle_x[br.coupled])
+    assert len(br.coupled) > 0 and (d > -1e-3).all()
+    np.testing.assert_allclose(core.signed_distance(br.coupled_points), 0.0, atol=1e-12)
+    assert (br.node_alpha == 1.0).all() and (br.particle_weight == 1.0).all()
