@@ -45,13 +45,20 @@ def main(argv=None) -> int:
     p.add_argument("--rounds", type=int, default=2)
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--out-prefix", default="dem_scaling")
+    p.add_argument("--merge", action="append", default=[], metavar="JSON",
+                   help="also count the runs of an earlier PREFIX.json (same packings) in the best-of; repeatable")
+    p.add_argument("--no-run", action="store_true", help="only rebuild table and plot from --merge")
     args = p.parse_args(argv)
 
     runs: dict[str, list[dict]] = {pk: [] for pk in args.packs}
     steps = {}
-    for pk in args.packs:
+    for pk in ([] if args.no_run else args.packs):
         steps[pk] = int(np.clip(2e7 / count_links(pk), 10, 200))
-    for _ in range(args.rounds):
+    for merged in args.merge:
+        for pk, old_runs in json.loads(Path(merged).read_text())["runs"].items():
+            if pk in runs:
+                runs[pk].extend(old_runs)
+    for _ in range(0 if args.no_run else args.rounds):
         for pk in args.packs:
             d = bench(pk, args.threads, steps[pk], args.repeats)
             runs[pk].append(d)
@@ -80,7 +87,7 @@ def main(argv=None) -> int:
             / (400.0 * d["spheres"] + 250.0 * d["links"]),
             "load_average": d["load_average"],
         })
-    summary = {"threads": args.threads, "exponent_spheres": slope, "exponent_interactions": slope_m,
+    summary = {"threads": args.threads, "rounds_per_pack": {pk: len(v) for pk, v in runs.items()}, "exponent_spheres": slope, "exponent_interactions": slope_m,
                "rows": rows, "runs": runs}
     prefix = Path(args.out_prefix)
     prefix.with_suffix(".json").write_text(json.dumps(summary, indent=1) + "\n")
