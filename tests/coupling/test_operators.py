@@ -72,3 +72,20 @@ def test_h_is_half_curl_of_a_linear_field(located):
     curl = np.array([A[2, 1] - A[1, 2], A[0, 2] - A[2, 0], A[1, 0] - A[0, 1]])
     got = (H @ (mesh.node_x @ A.T).reshape(-1)).reshape(-1, 3)
     np.testing.assert_allclose(got, np.broadcast_to(0.5 * curl, pts.shape), rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("rotations", [True, False])
+def test_structured_kernels_equal_the_sparse_matrices(located, rotations):
+    import scipy.sparse as sp
+
+    from femdem.coupling.operators import StructuredG
+
+    mesh, pts, K, H = located
+    elem, xi = fem.locate_points(mesh, pts, tol=1e-6)
+    ops = StructuredG(mesh, elem, xi, rotations)
+    G = sp.vstack([K, H]).tocsr() if rotations else K
+    rng = np.random.default_rng(2)
+    u = rng.standard_normal(3 * mesh.n_nodes)
+    lam = rng.standard_normal(G.shape[0])
+    np.testing.assert_allclose(ops.matvec(u), G @ u, rtol=0, atol=1e-12 * np.abs(G @ u).max())
+    np.testing.assert_allclose(ops.rmatvec(lam), G.T @ lam, rtol=0, atol=1e-12 * np.abs(G.T @ lam).max())

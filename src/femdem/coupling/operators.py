@@ -20,6 +20,7 @@ from __future__ import annotations
 import numpy as np
 import scipy.sparse as sp
 
+from femdem.coupling.kernels import apply_g, apply_gt
 from femdem.fem.locate import shape_at
 
 
@@ -56,3 +57,27 @@ def coupling_operators(mesh, elem: np.ndarray, xi: np.ndarray) -> tuple[sp.csr_m
     H.sum_duplicates()
     H.eliminate_zeros()
     return K, H
+
+
+class StructuredG:
+    """G = [K; H] (or K) kept per coupled sphere as its element's nodes, N and grad N, with fused kernels
+    (`femdem.coupling.kernels.apply_g` / `apply_gt`); the same operator as the CSR matrices, faster to apply."""
+
+    def __init__(self, mesh, elem: np.ndarray, xi: np.ndarray, rotations: bool = True):
+        N, dNdx = shape_at(mesh, elem, xi)
+        self.nodes = np.ascontiguousarray(mesh.elem_nodes[elem])
+        self.N = np.ascontiguousarray(N)
+        self.dNdx = np.ascontiguousarray(dNdx)
+        self.n_nodes = len(mesh.node_x)
+        self.rows = (6 if rotations else 3) * len(elem)
+
+    def matvec(self, u_flat: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        out = np.empty(self.rows) if out is None else out
+        apply_g(self.nodes, self.N, self.dNdx, u_flat.reshape(-1, 3), out)
+        return out
+
+    def rmatvec(self, lam: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
+        """G^T lambda as a flat (3 n_nodes,) array."""
+        out = np.empty(3 * self.n_nodes) if out is None else out
+        apply_gt(self.nodes, self.N, self.dNdx, lam, out.reshape(-1, 3))
+        return out

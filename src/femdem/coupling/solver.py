@@ -15,14 +15,16 @@ min(FE critical step, DE critical step of the weighted network).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
 import scipy.sparse as sp
 
 from femdem.coupling.bridging import Bridging
+from femdem.coupling.kernels import correct_fe_structured, correct_spheres, gather_rows, residual_structured
 from femdem.coupling.multipliers import ConstraintSystem, Multiplier, make_multiplier
-from femdem.coupling.operators import coupling_operators
+from femdem.coupling.operators import StructuredG, coupling_operators
 from femdem.dem.model import DEMModel
 from femdem.dem.model import build_model as build_dem_model
 from femdem.dem.simulation import DEMSolver
@@ -66,6 +68,7 @@ class CoupledModel:
     dt_fe: float
     dt_de: float
     fe_inv_mass: np.ndarray      # (3 n_nodes,)
+    ops: StructuredG             # the same G per coupled sphere (element nodes, N, grad N) for the kernels
     de_inv_mass: np.ndarray      # (n_c,) translations then rotations of the coupled spheres
 
     @property
@@ -112,11 +115,12 @@ def couple(fe: FEModel, dem: DEMModel, bridging: Bridging, *, multiplier: str = 
     if rotations:
         de_inv = np.concatenate([de_inv, np.repeat(1.0 / dem.particle_inertia[c], 3)])
     r = max(1.0, bridging.de_layers) if relaxation is None else float(relaxation)
-    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r, n_translation=3 * len(c))
+    ops = StructuredG(fe, bridging.coupled_elem, bridging.coupled_xi, rotations)
+    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r, n_translation=3 * len(c), ops=ops)
     mult = make_multiplier(multiplier, system)
     return CoupledModel(fe=fe, dem=dem, bridging=bridging, K=K, H=H, G=G, GT=G.T.tocsr(), coupled=c,
                         rotations=rotations, multiplier=mult, relaxation=r, dt=float(dt), dt_fe=dt_fe, dt_de=dt_de,
-                        fe_inv_mass=fe_inv, de_inv_mass=de_inv)
+                        fe_inv_mass=fe_inv, de_inv_mass=de_inv, ops=ops)
 
 
 class CoupledSolver:
@@ -142,6 +146,11 @@ class CoupledSolver:
         self.work_fe = 0.0          # ... on the FE nodes [J]
         self._x0c = model.dem.particle_x0[model.coupled]
         self._nt = 3 * nc
+        self._v_u0 = np.zeros_like(self.fe_state.node_v)
+        self._v_c0 = np.zeros((nc, 3))
+        self._w_c0 = np.zeros((nc, 3))
+        self._f_c = np.zeros((model.fe.n_nodes, 3))
+        self._node_inv_mass = 1.0 / model.fe.node_mass
         self._record = False
         self._elastic = (0.0, 0.0)
         self._energy = {}
@@ -158,51 +167,37 @@ class CoupledSolver:
         self.dem.compute_forces()
         if record:
             self._elastic = (self._fe_strain_energy(), self.dem.elastic_energy())
-        v_u0, v_d0, w_d0 = s.node_v.copy(), ds.particle_v[c], ds.particle_omega[c]
-        if record:
             v_all0, w_all0 = ds.particle_v.copy(), ds.particle_omega.copy()
+        np.copyto(self._v_u0, s.node_v)
+        gather_rows(ds.particle_v, c, self._v_c0)
+        gather_rows(ds.particle_omega, c, self._w_c0)
         # (2) trial displacements
         u = fex.trial_displacement(fe, s, f_u, dt, self.fe_work.u_trial)
         self.dem.advance()
+        t0 = time.perf_counter() if self.timing else 0.0
         # (3) residuals g = [d~ - K u~ ; theta~ - H u~]
-        if self.timing:
-            import time
-            t0 = time.perf_counter()
-        Gu = m.G @ u.reshape(-1)
-        g = self.g
-        g[:self._nt] = (ds.particle_x[c] - self._x0c).reshape(-1) - Gu[:self._nt]
-        if m.rotations:
-            g[self._nt:] = ds.particle_theta[c].reshape(-1) - Gu[self._nt:]
+        ops = m.ops
+        residual_structured(ops.nodes, ops.N, ops.dNdx, u, ds.particle_x, self._x0c, ds.particle_theta, c, self.g)
         # (4) multipliers
-        lam = m.multiplier.solve(g)
-        # (5) corrections of u, d, theta and of the half-step velocities
-        du = (dt * dt) * m.fe_inv_mass * (m.GT @ lam)
-        u.reshape(-1)[:] += du
-        corr = (dt * dt) * m.de_inv_mass * lam
-        ld = corr[:self._nt].reshape(-1, 3)
-        ds.particle_x[c] -= ld
-        ds.particle_v[c] -= ld / dt
-        if m.rotations:
-            lw = corr[self._nt:].reshape(-1, 3)
-            ds.particle_theta[c] -= lw
-            ds.particle_omega[c] -= lw / dt
+        lam = m.multiplier.solve(self.g)
+        # (5) corrections of u, d, theta and of the half-step velocities (coupling force -lambda on the spheres,
+        #     G^T lambda on the FE nodes)
+        correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, self._node_inv_mass, dt * dt, u, self._f_c)
+        self.work_de += correct_spheres(c, m.de_inv_mass, lam, dt, ds.particle_x, ds.particle_v,
+                                        ds.particle_theta, ds.particle_omega, self._v_c0, self._w_c0)
         if self.timing:
             self.multiplier_seconds += time.perf_counter() - t0
         fex.enforce_bcs(fe, s.time, dt, s.node_u, u)
         fex.commit(s, u, dt)
         self.dem.update_contacts()
-        # multiplier work, W = F(t) . (x(t+dt) - x(t-dt)) / 2 on each side
+        # multiplier work on the FE side, W = F(t) . (u(t+dt) - u(t-dt)) / 2
         self.lam = lam
-        vd = (ds.particle_v[c] + v_d0).reshape(-1)
-        self.work_de -= 0.5 * dt * float(lam[:self._nt] @ vd)
-        if m.rotations:
-            self.work_de -= 0.5 * dt * float(lam[self._nt:] @ (ds.particle_omega[c] + w_d0).reshape(-1))
-        self.work_fe += 0.5 * dt * float(lam @ (m.G @ (s.node_v + v_u0).reshape(-1)))
+        self.work_fe += 0.5 * dt * float(self._f_c.reshape(-1) @ (s.node_v + self._v_u0).reshape(-1))
         if record:
             e_fe, e_de = self._elastic
             self._energy = {
                 "time": s.time - dt,
-                "fe_kinetic": fex.kinetic_energy(fe, v_u0, s.node_v),
+                "fe_kinetic": fex.kinetic_energy(fe, self._v_u0, s.node_v),
                 "fe_elastic": e_fe,
                 "de_kinetic": self._de_kinetic(v_all0, w_all0),
                 "de_elastic": e_de,

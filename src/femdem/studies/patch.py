@@ -27,11 +27,12 @@ from femdem.errors import InputError
 
 DESCRIPTION = "coupled block: rigid translation without spurious force, momentum and energy conservation"
 
-FULL = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 10_000, "steps_translation": 1000, "velocity": 1.0,
-        "seed": 1}
-QUICK = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 400, "steps_translation": 100, "velocity": 1.0,
-         "seed": 1}
 VARIANTS = ("exact", "diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min", "exact_translations")
+
+FULL = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 10_000, "steps_translation": 1000, "velocity": 1.0,
+        "seed": 1, "variants": ",".join(VARIANTS)}
+QUICK = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 400, "steps_translation": 100, "velocity": 1.0,
+         "seed": 1, "variants": ",".join(VARIANTS)}
 
 
 def add_arguments(parser):
@@ -48,6 +49,10 @@ def parse_options(options: dict, quick: bool) -> dict:
             out[key] = kind(raw)
         except ValueError:
             raise InputError(f"--set {key}={raw}: must be {kind.__name__}") from None
+    out["variant_list"] = [v.strip() for v in out["variants"].split(",") if v.strip()]
+    for v in out["variant_list"]:
+        if v not in VARIANTS:
+            raise InputError(f"--set variants: coupling.multiplier = {v!r}: must be one of {', '.join(VARIANTS)}")
     for key in ("radius", "elem_size", "velocity", "steps", "steps_translation"):
         if not out[key] > 0:
             raise InputError(f"--set {key}={out[key]}: must be > 0")
@@ -107,8 +112,9 @@ def patch_study(outdir: Path, opts: dict) -> dict:
             "multiplier_work", "momentum_x", "momentum_y", "momentum_z"]
     t0 = time.perf_counter()
     with HistoryCSV(outdir / "history.csv", cols) as hist, \
-            progress_bar(len(VARIANTS) * (opts["steps"] + opts["steps_translation"]), "patch") as bar:
-        for vi, name in enumerate(VARIANTS):
+            progress_bar(len(opts["variant_list"]) * (opts["steps"] + opts["steps_translation"]), "patch") as bar:
+        for name in opts["variant_list"]:
+            vi = VARIANTS.index(name)
             model = _variant(fe, dem, br, name, dt)
             # 1. rigid translation
             sol = CoupledSolver(model)
@@ -165,13 +171,13 @@ def patch_study(outdir: Path, opts: dict) -> dict:
         "momentum_drift": max(r["momentum_drift"] for r in results.values()),
         "energy_drift": {k: r["energy_drift"] for k, r in results.items()},
         "variants": results,
-        "variant_order": list(VARIANTS),
+        "variant_order": list(opts["variant_list"]),
         "steps": opts["steps"], "steps_translation": opts["steps_translation"], "dt": dt,
         "spheres": int(dem.n_particles), "coupled_spheres": int(br.n_coupled), "elements": int(fe.n_elems),
         "de_layers": br.de_layers, "seconds": seconds, "options": opts,
     }
     (outdir / "case.toml").write_text("# femdem study patch: fully resolved input\n[study]\nname = \"patch\"\n"
-                                      + "".join(f"{k} = {v!r}\n" for k, v in opts.items()))
+                                      + "".join(f"{k} = {v!r}\n" for k, v in opts.items() if k != "variant_list"))
     return summary
 
 
@@ -187,6 +193,8 @@ def _plot(path, history):
     fig, ax = plt.subplots(figsize=(7, 4))
     for vi, name in enumerate(VARIANTS):
         sel = h["variant"] == vi
+        if not sel.any():
+            continue
         e = h["total"][sel]
         ax.plot(h["step"][sel], (e - e[0]) / e[0], label=name)
     ax.set_xlabel("step")

@@ -7,6 +7,9 @@ Protocol (the seed does not publish its own; this one is stated in full in docs/
   overlap of n in {0, 3, 6, 9} FE element layers, then FE to the end L; FE elements of length h = ``ratio``
   mean DE diameters; one mesh and one packing for every n (the packing fills the DE region and the widest
   overlap; each coupled model keeps the spheres with x <= L_de + n h);
+- the FE material is the DE bar's continuum: the same mass per length and the P-wave modulus of the packed bar
+  (a static solve of its link network under the same lateral conditions), nu = 0.2, so that a wave the mesh
+  resolves meets no impedance step (with the calibrated bulk E = 34 GPa the long pulse reflected 1 %);
 - quasi-1D (uniaxial strain): every FE node held laterally, spheres
   touching a lateral face held in that direction; elastic materials, no damping, no contact detection;
 - the pulse is born in the DE part: the spheres touching x = 0 get a half-sine velocity V sin(pi t / T) for
@@ -113,12 +116,43 @@ class Bar:
         self.region = Box((0.0, 0.0, 0.0), (self.L_de, b, b))
         pk = pack_region(Box((0.0, 0.0, 0.0), (self.L, b, b)), opts["radius"], opts["spread"], seed=opts["seed"])
         self.x, self.r = pk.particle_x, pk.particle_radius
-        self.material = fem.LinearElastic(34e9, 0.2, 2400.0)
         self.params = elastic_params()
         self.density = 2400.0 * b * b * self.L / float(np.sum(4.0 / 3.0 * np.pi * self.r**3))
+        # the FE material is the DE bar's own continuum: same mass per length, and the P-wave modulus
+        # (uniaxial strain) of the packed bar under the same lateral conditions (static solve), nu = 0.2
+        self.modulus = self.effective_modulus()
+        nu = 0.2
+        self.material = fem.LinearElastic(self.modulus * (1 + nu) * (1 - 2 * nu) / (1 - nu), nu, 2400.0)
         self.c = self.material.dilatational_speed
         # the measured DE-only spheres (packing indices) and their links
         self.probe = np.flatnonzero(self.x[:, 0] < self.L_de - D)
+
+    def effective_modulus(self) -> float:
+        """sigma_xx / eps_xx of the DE bar [Pa]: static solve of the link network, the spheres touching x = 0 and
+        x = L displaced by eps x, those touching a lateral face held in its normal direction."""
+        from scipy.sparse.linalg import spsolve
+
+        from femdem.dem.stiffness import link_network_stiffness
+
+        model = self.pure_dem()
+        x, r = self.x, self.r
+        K = link_network_stiffness(x, r, model.link_pairs, model.link_kn, model.link_ks, model.link_kr).tocsr()
+        n = len(r)
+        known = np.zeros((n, 6), bool)
+        val = np.zeros((n, 6))
+        eps = 1e-4
+        ends = (x[:, 0] < 1.05 * r) | (x[:, 0] > self.L - 1.05 * r)
+        known[ends, 0] = True
+        val[ends, 0] = eps * x[ends, 0]
+        for axis in (1, 2):
+            known[(x[:, axis] < 1.05 * r) | (x[:, axis] > self.b - 1.05 * r), axis] = True
+        known, val = known.ravel(), val.ravel()
+        free = np.flatnonzero(~known)
+        q = val.copy()
+        q[free] = spsolve(K[free][:, free].tocsc(), -(K[free][:, known] @ val[known]))
+        f = K @ q
+        right = np.flatnonzero(x[:, 0] > self.L - 1.05 * r)
+        return float(f[6 * right].sum() / (self.b * self.b * eps))
 
     def coupled(self, n: int, method: str, dt=None):
         from femdem import fem
@@ -272,6 +306,7 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         "seed_attenuation_percent": SEED_TABLE,
         "protocol": {"fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h, "mean_diameter": bar.D,
                      "pulse_in_elements": opts["pulse"], "low_pulse_in_elements": opts["low_pulse"],
+                     "fe_p_wave_modulus": bar.modulus, "fe_young": bar.material.young, "wave_speed": bar.c,
                      "de_length": bar.L_de, "bar_length": bar.L, "cross_section": bar.b,
                      "fe_cutoff_frequency": 2 * bar.c / bar.h / (2 * np.pi), "pulse_frequency": 1 / info["pulse_duration"],
                      "spheres": int(len(bar.r)), "probe_spheres": int(len(bar.probe)), "high": info, "low": low_info},

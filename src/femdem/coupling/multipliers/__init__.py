@@ -51,6 +51,7 @@ class ConstraintSystem:
     dt: float
     relaxation: float = 1.0
     n_translation: int = -1
+    ops: object = None       #: optional fast G (matvec / rmatvec, `coupling.operators.StructuredG`)
 
     def matrix(self) -> sp.csc_matrix:
         """S = dt^2 (diag(de_inv_mass) + G diag(fe_inv_mass) G^T), sparse symmetric positive definite."""

@@ -44,6 +44,8 @@ class Diagonal(Multiplier):
     def __init__(self, system: ConstraintSystem):
         self.positive = True
         self._inv = 1.0 / (system.dt**2 * lumped_compliance(system))
+        self._out = np.empty_like(self._inv)
 
     def solve(self, g: np.ndarray) -> np.ndarray:
-        return g * self._inv
+        np.multiply(g, self._inv, out=self._out)
+        return self._out

@@ -29,6 +29,8 @@ class Penalty(Multiplier):
                 if len(self.kappa[part]):
                     self.kappa[part] = self.kappa[part].min()
         self.name = "penalty_min" if constant else "penalty"
+        self._out = np.empty_like(self.kappa)
 
     def solve(self, g: np.ndarray) -> np.ndarray:
-        return self.kappa * g
+        np.multiply(self.kappa, g, out=self._out)
+        return self._out

@@ -19,4 +19,6 @@ class Relaxed(Multiplier):
         self.name = "relaxed" if inner.name == "exact" else f"relaxed_{inner.name}"
 
     def solve(self, g: np.ndarray) -> np.ndarray:
-        return self.inner.solve(g) / self.relaxation
+        out = self.inner.solve(g)
+        out *= 1.0 / self.relaxation
+        return out

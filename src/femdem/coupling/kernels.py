@@ -1,0 +1,182 @@
+"""Numba kernels of the multiplier step (steps (3) and (5) of `femdem.coupling.solver`).
+
+Flat dof layout: FE dof ``3 i + c``; constraint rows ``3 j + c`` (translations of coupled sphere j) then
+``3 n_dr + 3 j + c`` (rotations). Matrices are CSR arrays (indptr, indices, data). Fusing the sparse products with
+the gathers and scatters of the coupled spheres keeps the multiplier step free of Python-level temporaries
+(scipy's mat-vec and NumPy fancy indexing cost ~5-10 us per call, more than the arithmetic here).
+"""
+
+from __future__ import annotations
+
+from numba import njit
+
+
+@njit(cache=True)
+def csr_matvec(indptr, indices, data, x, out):
+    """out = A x."""
+    for row in range(out.shape[0]):
+        s = 0.0
+        for k in range(indptr[row], indptr[row + 1]):
+            s += data[k] * x[indices[k]]
+        out[row] = s
+
+
+@njit(cache=True)
+def constraint_residual(indptr, indices, data, u, x, x0c, theta, coupled, out):
+    """out = [d~_c - K u~ ; theta~_c - H u~] (rotation rows only when out has 6 n_dr rows)."""
+    n = coupled.shape[0]
+    for row in range(out.shape[0]):
+        s = 0.0
+        for k in range(indptr[row], indptr[row + 1]):
+            s += data[k] * u[indices[k]]
+        j = row // 3
+        c = row - 3 * j
+        if j < n:
+            out[row] = x[coupled[j], c] - x0c[j, c] - s
+        else:
+            out[row] = theta[coupled[j - n], c] - s
+
+
+@njit(cache=True)
+def correct_fe(gt_indptr, gt_indices, gt_data, lam, fe_inv, dt2, u, f_out):
+    """f_out = G^T lambda (the coupling force on the FE dofs); u += dt^2 M_u^-1 f_out."""
+    for row in range(f_out.shape[0]):
+        s = 0.0
+        for k in range(gt_indptr[row], gt_indptr[row + 1]):
+            s += gt_data[k] * lam[gt_indices[k]]
+        f_out[row] = s
+        u[row] += dt2 * fe_inv[row] * s
+
+
+@njit(cache=True)
+def correct_spheres(coupled, de_inv, lam, dt, x, v, theta, omega, v0, w0):
+    """Corrections of the coupled spheres (-lambda on them) and the multiplier work on them,
+    -dt/2 lambda . (v(t - dt/2) + v(t + dt/2)) [J]; v0, w0 hold the coupled spheres' v(t - dt/2)."""
+    n = coupled.shape[0]
+    rot = lam.shape[0] > 3 * n
+    work = 0.0
+    for j in range(n):
+        p = coupled[j]
+        for c in range(3):
+            r = 3 * j + c
+            dx = dt * dt * de_inv[r] * lam[r]
+            x[p, c] -= dx
+            v[p, c] -= dx / dt
+            work -= 0.5 * dt * lam[r] * (v[p, c] + v0[j, c])
+            if rot:
+                r2 = 3 * n + r
+                dth = dt * dt * de_inv[r2] * lam[r2]
+                theta[p, c] -= dth
+                omega[p, c] -= dth / dt
+                work -= 0.5 * dt * lam[r2] * (omega[p, c] + w0[j, c])
+    return work
+
+
+@njit(cache=True)
+def gather_rows(src, rows, out):
+    for j in range(rows.shape[0]):
+        for c in range(3):
+            out[j, c] = src[rows[j], c]
+
+
+# --- element-structured forms of G = [K; H] (per coupled sphere: its element's nodes, N and grad N) ------------
+# (G u)_j = [sum_a N_ja u_a ; 1/2 sum_a grad N_ja x u_a],  (G^T lambda)_a = sum_j N_ja l^d_j + 1/2 l^w_j x grad N_ja
+@njit(cache=True)
+def apply_g(nodes, N, dNdx, u, out):
+    """out = G u (u: (n_nodes, 3)); rotation rows when out has 6 n_dr entries."""
+    n, npe = N.shape
+    rot = out.shape[0] > 3 * n
+    for j in range(n):
+        d0 = d1 = d2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(npe):
+            i = nodes[j, a]
+            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
+            na = N[j, a]
+            d0 += na * u0
+            d1 += na * u1
+            d2 += na * u2
+            if rot:
+                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+                w0 += g1 * u2 - g2 * u1
+                w1 += g2 * u0 - g0 * u2
+                w2 += g0 * u1 - g1 * u0
+        out[3 * j], out[3 * j + 1], out[3 * j + 2] = d0, d1, d2
+        if rot:
+            out[3 * n + 3 * j], out[3 * n + 3 * j + 1], out[3 * n + 3 * j + 2] = 0.5 * w0, 0.5 * w1, 0.5 * w2
+
+
+@njit(cache=True)
+def apply_gt(nodes, N, dNdx, lam, out):
+    """out (n_nodes, 3) = G^T lambda."""
+    n, npe = N.shape
+    rot = lam.shape[0] > 3 * n
+    out[:] = 0.0
+    for j in range(n):
+        l0, l1, l2 = lam[3 * j], lam[3 * j + 1], lam[3 * j + 2]
+        m0 = m1 = m2 = 0.0
+        if rot:
+            m0, m1, m2 = 0.5 * lam[3 * n + 3 * j], 0.5 * lam[3 * n + 3 * j + 1], 0.5 * lam[3 * n + 3 * j + 2]
+        for a in range(npe):
+            i = nodes[j, a]
+            na = N[j, a]
+            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+            out[i, 0] += na * l0 + (m1 * g2 - m2 * g1)
+            out[i, 1] += na * l1 + (m2 * g0 - m0 * g2)
+            out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
+
+
+@njit(cache=True)
+def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
+    """out = [d~_c - K u~ ; theta~_c - H u~]."""
+    apply_g(nodes, N, dNdx, u, out)
+    n = coupled.shape[0]
+    rot = out.shape[0] > 3 * n
+    for j in range(n):
+        p = coupled[j]
+        for c in range(3):
+            out[3 * j + c] = x[p, c] - x0c[j, c] - out[3 * j + c]
+            if rot:
+                out[3 * n + 3 * j + c] = theta[p, c] - out[3 * n + 3 * j + c]
+
+
+@njit(cache=True)
+def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
+    """f_out (n_nodes, 3) = G^T lambda; u += dt^2 M_u^-1 f_out (only the nodes of coupled spheres change)."""
+    apply_gt(nodes, N, dNdx, lam, f_out)
+    for i in range(u.shape[0]):
+        s = dt2 * node_inv_mass[i]
+        for c in range(3):
+            u[i, c] += s * f_out[i, c]
+
+
+@njit(cache=True)
+def lu_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, b, work, x):
+    """x = A^-1 b from SuperLU factors L U = P_r A P_c (CSC, as `scipy.sparse.linalg.splu` gives them)."""
+    n = b.shape[0]
+    for i in range(n):
+        work[perm_r[i]] = b[i]
+    for j in range(n):                       # L y = P_r b (forward, column-oriented)
+        d = 0.0
+        for k in range(l_ptr[j], l_ptr[j + 1]):
+            if l_idx[k] == j:
+                d = l_val[k]
+        yj = work[j] / d
+        work[j] = yj
+        for k in range(l_ptr[j], l_ptr[j + 1]):
+            i = l_idx[k]
+            if i > j:
+                work[i] -= l_val[k] * yj
+    for j in range(n - 1, -1, -1):           # U w = y (backward)
+        d = 0.0
+        for k in range(u_ptr[j], u_ptr[j + 1]):
+            if u_idx[k] == j:
+                d = u_val[k]
+        wj = work[j] / d
+        work[j] = wj
+        for k in range(u_ptr[j], u_ptr[j + 1]):
+            i = u_idx[k]
+            if i < j:
+                work[i] -= u_val[k] * wj
+    for i in range(n):
+        x[i] = work[perm_c[i]]

@@ -1,0 +1,85 @@
+"""Quick patch, rotation and reflection studies asserted to numbers; their bad inputs exit 2."""
+
+import json
+
+import numpy as np
+import pytest
+
+from femdem.cli import main
+
+
+def _study(tmp_path, name, *sets):
+    out = tmp_path / name
+    argv = ["study", name, "--quick", "--quiet", "--out", str(out)]
+    for s in sets:
+        argv += ["--set", s]
+    assert main(argv) == 0
+    return json.loads((out / "summary.json").read_text()), out
+
+
+def test_patch_quick(tmp_path):
+    s, out = _study(tmp_path, "patch")
+    assert s["force_residual"] < 1e-10
+    assert s["momentum_drift"] < 1e-10
+    v = s["variants"]
+    assert v["exact"]["energy_drift"] < 1e-5 and v["exact_translations"]["energy_drift"] < 1e-5
+    assert v["exact"]["constraint_residual_m"] < 1e-15
+    # the inexact variants dissipate: the more relaxed, the more (quick run: 400 steps)
+    for name in ("diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min"):
+        assert 1e-3 < v[name]["energy_drift"] < 0.5
+        assert v[name]["energy_balance_error"] < 0.01        # the multiplier work accounts for the loss
+    np.testing.assert_allclose(v["penalty"]["energy_drift"], v["relaxed_diagonal"]["energy_drift"], rtol=1e-6)
+    assert (out / "history.csv").exists() and (out / "energy.png").exists()
+
+
+def test_rotation_quick(tmp_path):
+    s, out = _study(tmp_path, "rotation")
+    # dynamic relaxation converged to the static solution
+    assert s["dynamic_vs_static_max"] < 1e-3
+    # the interior average rotates as 1/2 curl u (within 5 %)
+    assert s["mean_rotation_relative_error"] < 0.05
+    # per sphere: exact for a rigid rotation; the scatter grows linearly with the strain part
+    sweep = s["static_mean_relative_error_vs_strain_ratio"]
+    assert sweep["0"] < 1e-9
+    assert sweep["0.5"] <= 0.05
+    np.testing.assert_allclose(sweep["1"] / sweep["0.5"], 2.0, rtol=1e-6)
+    # with |sym| = 1.5 |W| the per-sphere error is about 10 % (not <= 5 %: see docs/coupling.md)
+    assert 0.05 < s["mean_relative_error"] < 0.15
+    assert (out / "rotation.png").exists()
+
+
+def test_reflection_quick(tmp_path):
+    s, out = _study(tmp_path, "reflection")
+    att, refl = s["attenuation_percent"], s["reflected_fraction"]
+    # n = 0 (spheres tied to the FE face): the four variants coincide to within 1 %
+    for m in att:
+        assert abs(att[m]["0"]) < 1.0
+    # n = 3: the seed's ordering exact < diagonal, relaxed < relaxed_diagonal, with margin
+    assert att["exact"]["3"] == 0.0
+    assert att["diagonal"]["3"] > 5.0 and att["relaxed"]["3"] > 5.0
+    assert att["relaxed_diagonal"]["3"] > att["diagonal"]["3"] + 5.0
+    assert att["relaxed_diagonal"]["3"] > att["relaxed"]["3"] + 5.0
+    # an overlap reflects much less than a tied face
+    assert refl["exact"]["3"] < 0.3 * refl["exact"]["0"]
+    # long pulse: exact conserves the energy; the others dissipate little
+    low = s["low_frequency_loss_percent"]
+    assert abs(low["exact"]["3"]) < 0.01
+    assert all(0.0 <= low[m]["3"] < 0.5 for m in low)
+    for f in ("table.md", "energy_histories.png", "attenuation.png", "history.csv"):
+        assert (out / f).exists()
+
+
+@pytest.mark.parametrize("name, setting, message", [
+    ("patch", "variants=exact,lagrange", "coupling.multiplier = 'lagrange'"),
+    ("patch", "steps=0", "steps=0: must be > 0"),
+    ("reflection", "layers=-1", "layers=-1: must be integers >= 0"),
+    ("reflection", "de_length=3", "de_length=3: must exceed"),
+    ("rotation", "size=0.005", "size=0.005: must be >= 10 radius"),
+])
+def test_bad_study_options_exit_2(tmp_path, capsys, name, setting, message):
+    out = tmp_path / "o"
+    rc = main(["study", name, "--quick", "--quiet", "--out", str(out), "--set", setting])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert message in err and len(err.strip().splitlines()) == 1
+    assert not out.exists()
