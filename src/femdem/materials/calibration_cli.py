@@ -25,7 +25,7 @@ def register(sub, add_common):
     p.add_argument("--softening", type=float, default=5.0, help="zeta, softening ductility (default 5)")
     p.add_argument("--rolling-stiffness", type=float, default=0.2,
                    help="beta_r of the moment transfer of intact links, K_r = beta_r K_n R_a R_b (default 0.2; "
-                   "0 frees the rotations, which caps f_c/f_t near 7)")
+                   "0 frees the rotations, which saturates f_c/f_t near 8)")
     p.add_argument("--quick", action="store_true", help="the small quick specimen (tests)")
     p.add_argument("--out", required=True, metavar="PARAMS.toml", help="output parameter file")
     add_common(p)

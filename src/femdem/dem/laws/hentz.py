@@ -34,8 +34,8 @@ Shear (incremental, the stored force is rotated with the contact frame each step
 
 Optional moment transfer (after the 3SR moment-transfer law, Omar & Daudeville; physics-notes §1.2): an intact
 link also carries a moment M on a (-M on b), incremented by K_r dt (omega_b - omega_a) and rotated with the
-frame, K_r = beta_r K_n R_a R_b; it is elastic and lost when the link breaks. Free rotations (beta_r = 0) cap the
-ratio f_c/f_t of the specimen near 7 with gamma = 1.5 (docs/calibration.md); the moment transfer raises it.
+frame, K_r = beta_r K_n R_a R_b; it is elastic and lost when the link breaks. Free rotations (beta_r = 0) saturate
+the ratio f_c/f_t of the specimen near 8 with gamma = 1.5 (docs/calibration.md); the moment transfer raises it.
 
 Cohesion softening rule (our choice, documented in ``docs/dem-law.md``): past the Mohr-Coulomb limit the
 shear force returns radially and the plastic slip s_p accumulates; the cohesion falls linearly to zero at
