@@ -4,9 +4,7 @@ determinism, the memory goal and one-line errors. Correctness only: nothing here
 from __future__ import annotations
 
 import json
-import os
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # spinning OpenMP waits stall a shared machine
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402

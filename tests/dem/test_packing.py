@@ -3,11 +3,9 @@
 from __future__ import annotations
 
 import math
-import os
 
 # OpenMP's active wait makes parallel kernels crawl when the cores are shared (CI, busy workstations);
 # effective only if no parallel kernel ran earlier in this process. The results do not depend on it.
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 
 import numba  # noqa: E402
 import numpy as np  # noqa: E402

@@ -2,10 +2,8 @@
 
 from __future__ import annotations
 
-import os
 import re
 
-os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")  # see test_packing.py
 
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402

@@ -64,10 +64,8 @@ def strain_field(particle_x: np.ndarray, particle_radius: np.ndarray, amplitude:
 
 
 def _set_threads(threads: int | None) -> int:
-    # OpenMP threads that spin while they wait (libgomp's default) lose several times over on a machine whose
-    # cores are shared with other jobs (measured here: 400-700 vs 50-100 ns per interaction-step). This only
-    # acts if the omp layer has not started yet in this process, and never overrides the user's setting.
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+    # OMP_WAIT_POLICY=PASSIVE is set by femdem/__init__.py (spinning OpenMP waits: 400-700 vs 50-100 ns per
+    # interaction-step on a shared machine)
     import numba
 
     limit = numba.config.NUMBA_NUM_THREADS

@@ -8,7 +8,6 @@ The folder of ``--out`` must exist (a typo in a path is not silently turned into
 from __future__ import annotations
 
 import math
-import os
 import sys
 import time
 from pathlib import Path
@@ -113,9 +112,6 @@ def _pack(args, region, out: Path, region_label: str, description: str) -> int:
     from femdem.io.packing_file import write_packing
     from femdem.progress import is_quiet
 
-    # ~1000 short parallel steps: OpenMP's default active wait turns a core shared with another process
-    # into a time slice lost per barrier (measured 5-10x slower); passive wait costs nothing measurable here
-    os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
     names = {"radius": "--radius", "spread": "--spread", "region": region_label, "target_fraction": "--fraction",
              "max_spheres": "--max-spheres"}
     validate_parameters(region, args.radius, args.spread, target_fraction=args.fraction,
