@@ -11,7 +11,8 @@ nothing breaks), no damping, no external load, no contact detection. For every m
 2. free vibration: random nodal and sphere velocities (amplitude V, the coupled spheres given K v and H v, the
    compatible motion), ``steps`` steps; ``energy_drift`` = max |E - E0| / E0 of the weighted kinetic + elastic
    energy of both regions, ``energy_balance_error`` = the same for E - W (W: the work of the multipliers, what the
-   interface absorbs), and the momentum drift of this phase.
+   interface absorbs), and the momentum drift of this phase, |P - P0| / sum m |v| (the random momenta nearly
+   cancel in P0, so the scale is the sum of their magnitudes).
 
 Outputs: summary.json, history.csv (variant, phase-2 energies per region, multiplier work, momentum), energy.png.
 """
@@ -142,7 +143,9 @@ def patch_study(outdir: Path, opts: dict) -> dict:
             if model.rotations:
                 sol.dem.state.particle_omega[c] = (model.H @ sol.fe_state.node_v.reshape(-1)).reshape(-1, 3)
             p0 = sol.momentum()
-            pscale = float(np.linalg.norm(p0)) or 1.0
+            # random velocities nearly cancel in P0; the scale is the sum of the absolute momenta
+            pscale = float(fe.node_mass @ np.linalg.norm(sol.fe_state.node_v, axis=1)
+                           + dem.particle_mass @ np.linalg.norm(sol.dem.state.particle_v, axis=1))
             every = max(1, opts["steps"] // 500)
             e0 = None
             drift, balance, pdrift = 0.0, 0.0, 0.0

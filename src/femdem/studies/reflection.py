@@ -161,6 +161,8 @@ class Bar:
         br = bridging_domain(self.region, self.mesh, self.x, self.r, n)
         lateral = fem.Fixed(np.arange(br.fe_mesh.n_nodes), (1, 2))
         fe, dem = build_parts(br, self.material, self.params, density=self.density, fixed=[lateral])
+        if method.endswith("_translations"):             # tie the translations only
+            return couple(fe, dem, br, multiplier=method[:-len("_translations")], rotations=False, dt=dt)
         return couple(fe, dem, br, multiplier=method, dt=dt)
 
     def pure_dem(self):
@@ -294,7 +296,7 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     bar = Bar(opts)
     layers = opts["layer_list"]
     rows: list = []
-    refl, loss, info = reflection_runs(bar, layers, METHODS, opts["pulse"], "high", rows)
+    refl, loss, info = reflection_runs(bar, layers, METHODS + ("exact_translations",), opts["pulse"], "high", rows)
     low_refl, low_loss, low_info = reflection_runs(bar, layers, METHODS, opts["low_pulse"], "low", rows)
     att = attenuation(refl, METHODS, layers)
     summary = {
@@ -302,7 +304,8 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         "reflected_fraction": {m: {str(n): refl[m][n] for n in layers} for m in METHODS},
         "low_frequency_loss_percent": {m: {str(n): low_loss[m][n] for n in layers} for m in METHODS},
         "low_frequency_reflected_fraction": {m: {str(n): low_refl[m][n] for n in layers} for m in METHODS},
-        "high_frequency_loss_percent": {m: {str(n): loss[m][n] for n in layers} for m in METHODS},
+        "translations_only_reflected_fraction": {str(n): refl["exact_translations"][n] for n in layers},
+        "high_frequency_loss_percent": {m: {str(n): loss[m][n] for n in layers} for m in refl},
         "seed_attenuation_percent": SEED_TABLE,
         "protocol": {"fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h, "mean_diameter": bar.D,
                      "pulse_in_elements": opts["pulse"], "low_pulse_in_elements": opts["low_pulse"],
@@ -313,10 +316,16 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     }
     if opts["sensitivity"]:
         sens = {}
-        n_s = [n for n in layers if n > 0][-2:] or layers
-        for label, change in (("pulse_x2", {"pulse": 2 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
-                              ("ratio_8", {"ratio": 8.0})):
+        n_s = [n for n in layers if n > 0] or layers
+        for label, change in (("pulse_x0.5", {"pulse": 0.5 * opts["pulse"]}), ("pulse_x2", {"pulse": 2 * opts["pulse"]}),
+                              ("pulse_x4", {"pulse": 4 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
+                              ("ratio_8", {"ratio": 8.0}), ("packing_seed_4", {"seed": 4})):
             o = dict(opts, **change)
+            try:
+                parse_options({k: v for k, v in o.items() if k in FULL and k != "layers"}, False)
+            except InputError as exc:
+                sens[label] = {"skipped": str(exc)}
+                continue
             b = Bar(o)
             r_s, _, _ = reflection_runs(b, n_s, METHODS, o["pulse"], label, [])
             sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
