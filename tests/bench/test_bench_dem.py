@@ -63,7 +63,8 @@ def test_every_link_is_strained_and_none_breaks(capsys, pack):
     assert 0.0 < out["max_link_force_over_limit"] < 1.0
 
 
-def test_results_are_bitwise_identical_whatever_the_thread_count(capsys, pack):
+def test_results_are_bitwise_identical_whatever_the_thread_count(capsys, pack, monkeypatch):
+    monkeypatch.setattr("femdem.threads.SERIAL_BELOW", 0)   # the small test packing would otherwise run serially
     limit = numba.config.NUMBA_NUM_THREADS
     saved = numba.get_num_threads()
     try:

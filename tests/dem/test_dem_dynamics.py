@@ -107,9 +107,10 @@ def test_unlinked_spheres_collide_in_compression_only():
     assert_allclose(solver.state.particle_v[:, 0], [-1.0, 1.0], rtol=1e-3)
 
 
-def test_results_do_not_depend_on_thread_count():
+def test_results_do_not_depend_on_thread_count(monkeypatch):
     from numba import get_num_threads, set_num_threads
 
+    monkeypatch.setattr("femdem.threads.SERIAL_BELOW", 0)   # small as it is, run this block on every thread
     model = block(n_side=4, tensile_strength=2e6, cohesion=2e6)
     out = []
     saved = get_num_threads()

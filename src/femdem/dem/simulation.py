@@ -15,6 +15,7 @@ from femdem.dem.integrate import leapfrog
 from femdem.dem.model import DEMModel, DEMState, initial_state
 from femdem.errors import InputError, SimulationError
 from femdem.solver.timestep import dem_critical_step, stable_step
+from femdem.threads import threads_for
 
 
 _NONE = np.zeros(0)          # contacts carry no moment transfer
@@ -62,6 +63,7 @@ class DEMSolver:
         self._link_cross = np.zeros((m, 3))
         self._status = np.zeros(1, np.int64)
         self.detect_contacts = contacts
+        self._work_items = n + m
         self._link_keys = np.sort(model.link_pairs[:, 0] * n + model.link_pairs[:, 1])
         self._particle_weight = (np.ones(n) if particle_weight is None
                                  else np.ascontiguousarray(particle_weight, dtype=np.float64))
@@ -96,8 +98,7 @@ class DEMSolver:
         gather_forces(c.start, c.entry, c.force, c.cross, _NONE3, c.weight, self.model.particle_radius, self.force,
                       self.torque)
 
-    def compute_forces(self):
-        """Total force and moment on every particle at the current positions."""
+    def _compute_forces(self):
         self.force[:] = self.external_force
         self.torque[:] = 0.0
         self.link_forces()
@@ -108,14 +109,22 @@ class DEMSolver:
     # --- the step ------------------------------------------------------------------------------------
     def step(self):
         """Advance one time step."""
-        self.compute_forces()
-        self.advance()
-        self.update_contacts()
+        with threads_for(self._work_items):
+            self.compute_forces()
+            self.advance()
+            self.update_contacts()
+
+    def compute_forces(self):
+        """Total force and moment on every particle at the current positions."""
+        with threads_for(self._work_items):
+            self._compute_forces()
 
     def advance(self):
+        """Central-difference update of positions and rotations with the last computed forces."""
         m, s = self.model, self.state
-        leapfrog(m.particle_mass, m.particle_inertia, self.force, self.torque, self.damping, self.fixed, self.v_fixed,
-                 self.dt, s.particle_x, s.particle_v, s.particle_omega, s.particle_theta)
+        with threads_for(self._work_items):
+            leapfrog(m.particle_mass, m.particle_inertia, self.force, self.torque, self.damping, self.fixed, self.v_fixed,
+                     self.dt, s.particle_x, s.particle_v, s.particle_omega, s.particle_theta)
         s.time += self.dt
         s.step += 1
 
@@ -133,10 +142,11 @@ class DEMSolver:
 
     def run(self, n_steps: int, callback=None, every: int = 1):
         """`n_steps` steps; ``callback(solver)`` every `every` steps (return True to stop early)."""
-        for k in range(n_steps):
-            self.step()
-            if callback is not None and (k + 1) % every == 0 and callback(self):
-                break
+        with threads_for(self._work_items):
+            for k in range(n_steps):
+                self.step()
+                if callback is not None and (k + 1) % every == 0 and callback(self):
+                    break
 
     # --- diagnostics ---------------------------------------------------------------------------------
     def kinetic_energy(self, v=None, omega=None) -> float:
