@@ -10,50 +10,17 @@ from femdem.dem.laws.hentz import HentzParams
 from femdem.dem.model import build_model
 from femdem.dem.simulation import DEMSolver
 from femdem.dem.stiffness import link_network_stiffness
-
-
-def block(n_side=5, jitter=1e-3, gamma=1.6, seed=0, **kw):
-    """A jittered cubic block of spheres (R = 10 mm) with strong links (stays elastic)."""
-    rng = np.random.default_rng(seed)
-    g = np.arange(n_side) * 0.02
-    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.uniform(-jitter, jitter, (n_side**3, 3))
-    r = 0.01 * (1 + 0.1 * rng.uniform(-1, 1, n_side**3))
-    p = HentzParams(young_de=3e10, stiffness_ratio=kw.pop("stiffness_ratio", 0.25),
-                    tensile_strength=kw.pop("tensile_strength", 1e10), cohesion=kw.pop("cohesion", 1e11),
-                    gamma=gamma, **kw)
-    return build_model(np.ascontiguousarray(x), r, p, density=2500.0)
-
-
-def total_energy(solver, v_before, w_before):
-    """Kinetic energy at t in the form central differences conserve: 1/2 m v(t-dt/2) . v(t+dt/2).
-
-    For a linear system this plus the elastic energy at x(t) is an exact invariant of the leapfrog scheme
-    (the mid-step average would oscillate by O((omega dt)^2) without drifting).
-    """
-    s, m = solver.state, solver.model
-    return float(0.5 * np.sum(m.particle_mass * np.sum(v_before * s.particle_v, axis=1))
-                 + 0.5 * np.sum(m.particle_inertia * np.sum(w_before * s.particle_omega, axis=1)))
+from femdem.dem.verification import elastic_block as block
+from femdem.dem.verification import energy_drift
 
 
 @pytest.mark.parametrize("rolling", [0.0, 0.3])
 def test_undamped_elastic_block_conserves_energy(rolling):
-    """Central differences conserve energy to O(dt^2) with no drift: max |E - E0| / E0 <= 1e-4 over 1e4 steps."""
-    model = block(rolling_stiffness=rolling)
-    solver = DEMSolver(model, contacts=False, dt_safety=0.3)
-    rng = np.random.default_rng(1)
-    solver.state.particle_v[:] = rng.normal(0, 1e-3, solver.state.particle_v.shape)
-    solver.state.particle_omega[:] = rng.normal(0, 0.1, solver.state.particle_v.shape)
-    energies = []
-    for k in range(10_000):
-        solver.compute_forces()
-        e_el = solver.elastic_energy()          # at x(t), with the shear forces of x(t)
-        v0, w0 = solver.state.particle_v.copy(), solver.state.particle_omega.copy()
-        solver.advance()
-        energies.append(e_el + total_energy(solver, v0, w0))
-    energies = np.array(energies)
-    drift = np.abs(energies - energies[0]).max() / energies[0]
+    """Central differences conserve energy with no drift: max |E - E0| / E0 <= 1e-4 over 1e4 steps
+    (femdem.dem.verification.energy_drift; 9.5e-9 measured)."""
+    drift, intact = energy_drift(rolling)
     assert drift <= 1e-4
-    assert np.all(solver.state.link_state == 0)
+    assert intact
 
 
 def test_momentum_conserved_without_external_force():

@@ -117,23 +117,9 @@ def test_objectivity_under_rigid_rotation_of_a_pair():
 
 def test_two_sphere_oscillation_period():
     """Two equal spheres on one link: relative motion with the reduced mass m/2, T = 2 pi sqrt(m / (2 K_n))."""
-    model = two_spheres(distance=0.02)
-    solver = DEMSolver(model, contacts=False, dt_safety=0.05)
-    m, kn = model.particle_mass[0], model.link_kn[0]
-    period = 2 * math.pi * math.sqrt(m / (2 * kn))
-    v0 = 1e-3
-    solver.state.particle_v[0, 0] = -v0
-    solver.state.particle_v[1, 0] = v0
-    gap, times = [], []
-    for _ in range(int(3.2 * period / solver.dt)):
-        solver.step()
-        gap.append(solver.state.particle_x[1, 0] - solver.state.particle_x[0, 0] - 0.02)
-        times.append(solver.state.time)
-    gap = np.array(gap)
-    up = np.flatnonzero((gap[:-1] < 0) & (gap[1:] >= 0))
-    t_cross = [times[i] - gap[i] * (times[i + 1] - times[i]) / (gap[i + 1] - gap[i]) for i in up]
-    measured = np.diff(t_cross).mean()
-    assert len(t_cross) >= 3
+    from femdem.dem.verification import two_sphere_period
+
+    measured, period = two_sphere_period()
     assert_allclose(measured, period, rtol=2e-3)
 
 
