@@ -26,6 +26,7 @@ import numpy as np
 from femdem.errors import InputError, SimulationError
 from femdem.fem.kernels import block_csr_matvec, elem_forces, elem_stress, gather_node_forces
 from femdem.fem.model import FEModel, FEState, ForceKernel
+from femdem.threads import threads_for
 
 #: default safety factor on the critical time step
 SAFETY = 0.9
@@ -74,14 +75,18 @@ def stable_time_step(model: FEModel, safety: float = SAFETY) -> float:
 
 
 def fe_internal_force(model: FEModel, u: np.ndarray, out: np.ndarray, work: FEWork | None = None) -> np.ndarray:
-    """`out` (n_nodes, 3) = alpha-weighted internal force int alpha B^T sigma(u) dOmega [N]; returns `out`."""
-    if model.kernel == ForceKernel.ASSEMBLED:
-        K = model.stiffness
-        block_csr_matvec(K.row_ptr, K.col, K.block, u, out)
-        return out
-    elem_force = work.elem_force if work is not None else np.empty(model.elem_nodes.shape + (3,))
-    elem_forces(u, model.elem_nodes, model.elem_shape, model.shape_ke, elem_force)
-    gather_node_forces(model.node_elem_ptr, model.node_elem_slot, elem_force, out)
+    """`out` (n_nodes, 3) = alpha-weighted internal force int alpha B^T sigma(u) dOmega [N]; returns `out`.
+
+    Small meshes run on one thread (`femdem.threads`); the result does not depend on the thread count.
+    """
+    with threads_for(model.n_elems + u.shape[0]):
+        if model.kernel == ForceKernel.ASSEMBLED:
+            K = model.stiffness
+            block_csr_matvec(K.row_ptr, K.col, K.block, u, out)
+            return out
+        elem_force = work.elem_force if work is not None else np.empty(model.elem_nodes.shape + (3,))
+        elem_forces(u, model.elem_nodes, model.elem_shape, model.shape_ke, elem_force)
+        gather_node_forces(model.node_elem_ptr, model.node_elem_slot, elem_force, out)
     return out
 
 
