@@ -25,7 +25,7 @@ def test_alpha_linear_across_the_overlap_and_weights(block):
     # link weights at the mid-points; the DE model carries them
     assert dem.link_weight.min() >= br.floor and dem.link_weight.max() <= 1.0
     assert np.ptp(dem.link_weight) > 0.5
-    assert 1.5 < br.de_layers < 2.5        # ~2 layers of 2 mm spheres across one 4 mm element
+    assert br.de_layers > 1.5 and br.de_layers < 2.5   # ~2 layers of 2 mm spheres across one 4 mm element
 
 
 def test_alpha_continuous_across_elements(block):

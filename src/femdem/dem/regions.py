@@ -19,6 +19,8 @@ a region when ``signed_distance(c) <= -r`` (exact for the three shapes here, whi
 
 from __future__ import annotations
 
+import abc
+
 import math
 from dataclasses import dataclass
 
@@ -30,15 +32,17 @@ _MC_SAMPLES = 400_000
 _MC_SEED = 20261214
 
 
-class Region:
+class Region(abc.ABC):
     """Interface of a region to pack. Subclasses implement `signed_distance` and `bounds`."""
 
-    def signed_distance(self, points: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abc.abstractmethod
+    def signed_distance(self, points: np.ndarray) -> np.ndarray:
+        """Signed distance to the boundary [m], negative inside."""
 
     @property
-    def bounds(self) -> tuple[np.ndarray, np.ndarray]:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abc.abstractmethod
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """(lo, hi) corners of a box that holds the region [m]."""
 
     def contains(self, points: np.ndarray) -> np.ndarray:
         return self.signed_distance(points) <= 0.0

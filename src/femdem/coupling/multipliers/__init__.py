@@ -23,6 +23,8 @@ name                      multipliers
 
 from __future__ import annotations
 
+import abc
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -60,13 +62,14 @@ class ConstraintSystem:
         return (self.dt**2 * S).tocsc()
 
 
-class Multiplier:
+class Multiplier(abc.ABC):
     """Interface: ``name`` and ``solve(g) -> lambda`` (flat arrays of the constrained dofs)."""
 
     name = "multiplier"
 
-    def solve(self, g: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abc.abstractmethod
+    def solve(self, g: np.ndarray) -> np.ndarray:
+        """Multipliers for the constraint residuals `g`."""
 
 
 def make_multiplier(name: str, system: ConstraintSystem) -> Multiplier:
