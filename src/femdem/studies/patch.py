@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from femdem.errors import InputError
+from femdem.studies.options import with_defaults
 
 DESCRIPTION = "coupled block: rigid translation without spurious force, momentum and energy conservation"
 
@@ -41,15 +42,7 @@ def add_arguments(parser):
 
 
 def parse_options(options: dict, quick: bool) -> dict:
-    out = dict(QUICK if quick else FULL)
-    for key, raw in options.items():
-        if key not in out:
-            raise InputError(f"--set {key}: unknown option (known: {', '.join(out)})")
-        kind = type(out[key])
-        try:
-            out[key] = kind(raw)
-        except ValueError:
-            raise InputError(f"--set {key}={raw}: must be {kind.__name__}") from None
+    out = with_defaults(options, QUICK if quick else FULL)
     out["variant_list"] = [v.strip() for v in out["variants"].split(",") if v.strip()]
     for v in out["variant_list"]:
         if v not in VARIANTS:

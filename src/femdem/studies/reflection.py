@@ -39,6 +39,7 @@ from pathlib import Path
 import numpy as np
 
 from femdem.errors import InputError
+from femdem.studies.options import with_defaults
 
 DESCRIPTION = "spurious reflection at the FE/DE overlap against its width (the seed's Table 1)"
 
@@ -59,15 +60,7 @@ def add_arguments(parser):
 
 
 def parse_options(options: dict, quick: bool) -> dict:
-    out = dict(QUICK if quick else FULL)
-    for key, raw in options.items():
-        if key not in out:
-            raise InputError(f"--set {key}: unknown option (known: {', '.join(out)})")
-        kind = type(out[key])
-        try:
-            out[key] = kind(raw)
-        except ValueError:
-            raise InputError(f"--set {key}={raw}: must be {kind.__name__}") from None
+    out = with_defaults(options, QUICK if quick else FULL)
     try:
         layers = [int(v) for v in str(out["layers"]).split(",")]
     except ValueError:

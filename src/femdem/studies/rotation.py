@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 from femdem.errors import InputError
+from femdem.studies.options import with_defaults
 
 DESCRIPTION = "affine field on a DEM block: interior sphere rotations against 1/2 curl u (seed §2.3, 3D)"
 
@@ -47,15 +48,7 @@ def add_arguments(parser):
 
 
 def parse_options(options: dict, quick: bool) -> dict:
-    out = dict(QUICK if quick else FULL)
-    for key, raw in options.items():
-        if key not in out:
-            raise InputError(f"--set {key}: unknown option (known: {', '.join(out)})")
-        kind = type(out[key])
-        try:
-            out[key] = kind(raw)
-        except ValueError:
-            raise InputError(f"--set {key}={raw}: must be {kind.__name__}") from None
+    out = with_defaults(options, QUICK if quick else FULL)
     if not out["strain_ratio"] >= 0:
         raise InputError(f"--set strain_ratio={out['strain_ratio']}: must be >= 0")
     for key in ("size", "radius", "strain", "steps"):

@@ -24,6 +24,7 @@ from femdem.errors import InputError
 from femdem.io.vtk import PvdSeries
 from femdem.materials.calibration import COMPRESSION_RATE, TENSION_RATE
 from femdem.materials.virtual_tests import make_specimen, uniaxial_test
+from femdem.studies.options import coerce_options
 
 DESCRIPTION = "quasi-static uniaxial tension and compression of a DEM specimen: E, nu, f_t, f_c"
 
@@ -75,19 +76,7 @@ def load_specimen(path):
 
 
 def _parse_options(options: dict) -> dict:
-    out = {}
-    for key, raw in options.items():
-        if key not in OPTIONS:
-            import difflib
-
-            hint = difflib.get_close_matches(key, OPTIONS, n=1)
-            raise InputError(f"--set {key}: unknown option" + (f" (did you mean '{hint[0]}'?)" if hint else "")
-                             + f"; known: {', '.join(OPTIONS)}")
-        try:
-            out[key] = OPTIONS[key](raw)
-        except ValueError:
-            raise InputError(f"--set {key}={raw}: must be {OPTIONS[key].__name__}") from None
-    return out
+    return coerce_options(options, OPTIONS)
 
 
 def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
