@@ -7,7 +7,6 @@ rebuilt identically, which makes a restart bitwise) and the time-varying state i
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

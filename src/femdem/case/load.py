@@ -119,8 +119,6 @@ _MISSING = object()
 
 def _model_at(loc) -> type[BaseModel] | None:
     """The schema model of the table at `loc` (list indices skipped)."""
-    import typing
-
     model: Any = Case
     for part in loc:
         if isinstance(part, int):

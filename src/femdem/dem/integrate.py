@@ -11,7 +11,6 @@ with a prescribed velocity take it and ignore their force.
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit, prange
 
 

@@ -12,7 +12,7 @@ CSR layout of the particle -> link index used to gather link forces per particle
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 

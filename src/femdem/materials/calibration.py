@@ -21,11 +21,10 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-import numpy as np
 from scipy.optimize import brentq
 
 from femdem.dem.laws.hentz import HentzParams
-from femdem.dem.model import DEMModel, build_model, de_density, with_params
+from femdem.dem.model import DEMModel, with_params
 from femdem.errors import InputError
 from femdem.materials.concrete import Concrete
 from femdem.materials.virtual_tests import Specimen, elastic_static, uniaxial_test

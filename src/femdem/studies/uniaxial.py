@@ -172,7 +172,6 @@ def _write_resolved(path, params, density, size, n_particles, tension_rate, comp
 
 
 def _write_vtk(outdir, mode, model, res):
-    from femdem.io.vtk import vertex_cells
 
     parts = PvdSeries(outdir, f"{mode}_particles")
     links = PvdSeries(outdir, f"{mode}_links")
