@@ -262,31 +262,30 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
     except SimulationError as exc:
         if logf:
             logf(f"FAILED: {exc}")
-        if history:
-            history.close()
-        if logf:
-            logf.close()
+        _close(history, logf)
         failed = _keep(tmp, out, "failed")
         raise SimulationError(f"{exc}; partial results and the last checkpoint (step {_ckpt_step(failed)}) in "
                               f"{failed}/ (continue with --restart {failed / CHECKPOINT})") from None
     except RunInterrupted as exc:
-        if history:
-            history.close()
-        if logf:
-            logf.close()
+        _close(history, logf)
         kept = _keep(tmp, out, "interrupted")
         raise RunInterrupted(f"{exc}; checkpoint {kept / CHECKPOINT} (continue with --restart "
                              f"{kept / CHECKPOINT})", kept, kept / CHECKPOINT) from None
     except BaseException:
-        if history:
-            history.close()
-        if logf:
-            logf.close()
+        _close(history, logf)
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     finally:
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
+
+
+def _close(history, logf) -> None:
+    """Close the history and log files of a run that stops early (either may be None)."""
+    if history:
+        history.close()
+    if logf:
+        logf.close()
 
 
 def _columns(part) -> list[str]:
