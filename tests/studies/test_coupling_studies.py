@@ -45,7 +45,17 @@ def test_rotation_quick(tmp_path):
     np.testing.assert_allclose(sweep["1"] / sweep["0.5"], 2.0, rtol=1e-6)
     # with |sym| = 1.5 |W| the per-sphere error is about 10 % (not <= 5 %: see docs/coupling.md)
     assert 0.05 < s["mean_relative_error"] < 0.15
-    assert (out / "rotation.png").exists()
+    np.testing.assert_allclose(s["static_mean_relative_error"], s["mean_relative_error"], rtol=1e-2)
+    # averaged over a ball of 2 diameters (~34 spheres) the rotation field is 1/2 curl u within 5 %
+    assert s["spheres_per_neighbourhood"] > 20
+    assert s["local_mean_relative_error"] < 0.05 < s["mean_relative_error"]
+    # the moment transfer smooths the rotations: the error falls monotonically with beta_r
+    rolling = s["static_mean_relative_error_vs_rolling_stiffness"]
+    assert s["rolling_stiffness"] == 0.2 and rolling["0.2"] == s["static_mean_relative_error"]
+    assert rolling["0"] > 2 * rolling["0.2"] > 4 * rolling["1"] > 8 * rolling["5"]
+    # a regular lattice of equal spheres (the seed's setting) follows Omega per sphere much more closely
+    assert s["lattice_mean_relative_error"] < 0.25 * s["mean_relative_error"]
+    assert (out / "rotation.png").exists() and (out / "rotations.csv").exists()
 
 
 def test_reflection_quick(tmp_path):
