@@ -1,5 +1,6 @@
-"""Multiplier variants: exact meets the constraints to round-off, Woodbury = direct factorisation,
-relaxed_diagonal = per-dof penalty, diagonal lumping, unknown names."""
+"""Multiplier variants: exact meets the constraints to round-off, Woodbury = direct factorisation (CSR and
+element-structured G), the sparse Cholesky behind it, the fused residual / correction kernels against the CSR
+operators, relaxed_diagonal = per-dof penalty, diagonal lumping, unknown names."""
 
 import warnings
 
@@ -7,7 +8,11 @@ import numpy as np
 import pytest
 
 from femdem.coupling import CoupledSolver, couple
+import scipy.sparse as sp
+
+from femdem.coupling.kernels import constraint_residual, correct_fe_structured, residual_structured
 from femdem.coupling.multipliers import ConstraintSystem
+from femdem.coupling.multipliers.cholesky import Cholesky, chol_solve, node_ordering
 from femdem.coupling.multipliers.exact import Exact
 from femdem.errors import InputError
 
@@ -41,6 +46,92 @@ def test_woodbury_equals_the_direct_factorisation(compatible, block):
     np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
     # and it solves S lambda = g
     np.testing.assert_allclose(system.matrix() @ a, g, rtol=0, atol=1e-9 * np.abs(g).max())
+
+
+def test_structured_woodbury_equals_the_direct_factorisation(compatible, block):
+    """The solver's path: G applied per sphere (its element's N, grad N), one Numba call per solve."""
+    br, fe, dem, mat = block
+    model = couple(fe, dem, br, multiplier="exact")
+    assert model.multiplier._ops is not None
+    system = ConstraintSystem(model.G, model.fe_inv_mass, model.de_inv_mass, model.dt, 1.0,
+                              n_translation=3 * model.n_coupled)
+    direct = Exact(system, direct=True)
+    rng = np.random.default_rng(1)
+    for _ in range(2):                          # work arrays are reused: a second solve is as exact
+        g = rng.standard_normal(model.G.shape[0]) * 1e-9
+        a = model.multiplier.solve(g).copy()
+        b = direct.solve(g)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-12 * np.abs(b).max())
+
+
+def _random_spd(n, seed):
+    """A sparse SPD matrix with a 3 x 3 block (node) structure, like Q."""
+    rng = np.random.default_rng(seed)
+    nn = n // 3
+    E = sp.random(nn, nn, density=0.15, random_state=seed) + sp.eye(nn)
+    pattern = sp.kron((E + E.T) != 0, np.ones((3, 3)), format="csr")
+    B = pattern.multiply(rng.standard_normal(pattern.shape))
+    A = (B @ B.T + sp.diags(rng.uniform(1.0, 2.0, n))).tocsc()
+    return A, E
+
+
+def test_cholesky_solves_spd_systems():
+    A, E = _random_spd(60, seed=2)
+    order_nodes = node_ordering(E)
+    assert sorted(order_nodes) == list(range(E.shape[0]))
+    order = (3 * order_nodes[:, None] + np.arange(3)).ravel()
+    b = np.random.default_rng(3).standard_normal(A.shape[0])
+    ref = np.linalg.solve(A.toarray(), b)
+    for ch in (Cholesky(A), Cholesky(A, order)):
+        L = sp.csc_matrix((ch.lx, ch.li, ch.lp), shape=A.shape).toarray()
+        assert np.allclose(np.triu(L, 1), 0.0)                         # lower triangular
+        Ap = A.toarray()[np.ix_(ch.order, ch.order)]
+        np.testing.assert_allclose(L @ L.T, Ap, rtol=0, atol=1e-12 * np.abs(Ap).max())
+        np.testing.assert_allclose(ch.solve(b), ref, rtol=1e-10, atol=1e-12 * np.abs(ref).max())
+        # the supernodal solve and the column-by-column one agree
+        x1, x2 = b[ch.order].copy(), b[ch.order].copy()
+        ch.solve_permuted(x1)
+        chol_solve(ch.lp, ch.li, ch.lx, ch.inv_diag, x2)
+        np.testing.assert_allclose(x1, x2, rtol=1e-12, atol=1e-14 * np.abs(x2).max())
+        assert ch.n_supernodes <= A.shape[0] // 3                       # a node's 3 dofs at least
+    # the fill-reducing order does not fill more than the natural one here
+    assert Cholesky(A, order).nnz <= Cholesky(A).nnz
+
+
+def test_cholesky_rejects_an_indefinite_matrix():
+    A = sp.csc_matrix(np.array([[1.0, 2.0], [2.0, 1.0]]))
+    with pytest.raises(ValueError, match="not positive definite"):
+        Cholesky(A)
+
+
+def test_fused_kernels_equal_the_csr_operators(compatible, block):
+    """residual_structured = [d - x0 - K u; theta - H u]; correct_fe_structured = G^T lambda and
+    u += dt^2 M^-1 G^T lambda, also on a second call (it zeroes only the nodes it visits)."""
+    br, fe, dem, mat = block
+    model = couple(fe, dem, br, multiplier="exact")
+    sol = CoupledSolver(model)
+    compatible(sol, model, seed=7)
+    for _ in range(3):
+        sol.step()
+    ops, ds, c = model.ops, sol.dem.state, model.coupled
+    rng = np.random.default_rng(4)
+    u = rng.standard_normal((model.fe.n_nodes, 3)) * 1e-6
+    g1, g2 = np.empty(model.G.shape[0]), np.empty(model.G.shape[0])
+    residual_structured(ops.nodes, ops.N, ops.dNdx, u, ds.particle_x, sol._x0c, ds.particle_theta, c, g1)
+    constraint_residual(model.G.indptr, model.G.indices, model.G.data, u.reshape(-1), ds.particle_x, sol._x0c,
+                        ds.particle_theta, c, g2)
+    np.testing.assert_allclose(g1, g2, rtol=0, atol=1e-13 * np.abs(g2).max())
+    f = np.zeros((model.fe.n_nodes, 3))
+    inv_m = 1.0 / model.fe.node_mass
+    dt2 = model.dt**2
+    for _ in range(2):
+        lam = rng.standard_normal(model.G.shape[0])
+        u0 = u.copy()
+        correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, inv_m, dt2, u, f)
+        ref = (model.GT @ lam).reshape(-1, 3)
+        np.testing.assert_allclose(f, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        np.testing.assert_allclose(u - u0, dt2 * inv_m[:, None] * ref, rtol=0,
+                                   atol=1e-10 * dt2 * np.abs(inv_m[:, None] * ref).max())
 
 
 def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):

@@ -51,24 +51,26 @@ def correct_fe(gt_indptr, gt_indices, gt_data, lam, fe_inv, dt2, u, f_out):
 @njit(cache=True)
 def correct_spheres(coupled, de_inv, lam, dt, x, v, theta, omega, v0, w0):
     """Corrections of the coupled spheres (-lambda on them) and the multiplier work on them,
-    -dt/2 lambda . (v(t - dt/2) + v(t + dt/2)) [J]; v0, w0 hold the coupled spheres' v(t - dt/2)."""
+    -dt/2 lambda . (v(t - dt/2) + v(t + dt/2)) [J]; v0, w0 hold the coupled spheres' v(t - dt/2).
+    (dv = dt m^-1 lambda, dx = dt dv: no division per dof.)"""
     n = coupled.shape[0]
     rot = lam.shape[0] > 3 * n
     work = 0.0
+    half_dt = 0.5 * dt
     for j in range(n):
         p = coupled[j]
         for c in range(3):
             r = 3 * j + c
-            dx = dt * dt * de_inv[r] * lam[r]
-            x[p, c] -= dx
-            v[p, c] -= dx / dt
-            work -= 0.5 * dt * lam[r] * (v[p, c] + v0[j, c])
+            dv = dt * de_inv[r] * lam[r]
+            x[p, c] -= dt * dv
+            v[p, c] -= dv
+            work -= half_dt * lam[r] * (v[p, c] + v0[j, c])
             if rot:
                 r2 = 3 * n + r
-                dth = dt * dt * de_inv[r2] * lam[r2]
-                theta[p, c] -= dth
-                omega[p, c] -= dth / dt
-                work -= 0.5 * dt * lam[r2] * (omega[p, c] + w0[j, c])
+                dw = dt * de_inv[r2] * lam[r2]
+                theta[p, c] -= dt * dw
+                omega[p, c] -= dw
+                work -= half_dt * lam[r2] * (omega[p, c] + w0[j, c])
     return work
 
 
@@ -128,55 +130,66 @@ def apply_gt(nodes, N, dNdx, lam, out):
 
 @njit(cache=True)
 def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
-    """out = [d~_c - K u~ ; theta~_c - H u~]."""
-    apply_g(nodes, N, dNdx, u, out)
-    n = coupled.shape[0]
+    """out = [d~_c - K u~ ; theta~_c - H u~] (rotation rows when out has 6 n_dr entries), one pass."""
+    n, npe = N.shape
     rot = out.shape[0] > 3 * n
     for j in range(n):
-        p = coupled[j]
-        for c in range(3):
-            out[3 * j + c] = x[p, c] - x0c[j, c] - out[3 * j + c]
+        d0 = d1 = d2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(npe):
+            i = nodes[j, a]
+            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
+            na = N[j, a]
+            d0 += na * u0
+            d1 += na * u1
+            d2 += na * u2
             if rot:
-                out[3 * n + 3 * j + c] = theta[p, c] - out[3 * n + 3 * j + c]
+                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+                w0 += g1 * u2 - g2 * u1
+                w1 += g2 * u0 - g0 * u2
+                w2 += g0 * u1 - g1 * u0
+        p = coupled[j]
+        out[3 * j] = x[p, 0] - x0c[j, 0] - d0
+        out[3 * j + 1] = x[p, 1] - x0c[j, 1] - d1
+        out[3 * j + 2] = x[p, 2] - x0c[j, 2] - d2
+        if rot:
+            out[3 * n + 3 * j] = theta[p, 0] - 0.5 * w0
+            out[3 * n + 3 * j + 1] = theta[p, 1] - 0.5 * w1
+            out[3 * n + 3 * j + 2] = theta[p, 2] - 0.5 * w2
 
 
 @njit(cache=True)
 def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
-    """f_out (n_nodes, 3) = G^T lambda; u += dt^2 M_u^-1 f_out (only the nodes of coupled spheres change)."""
-    apply_gt(nodes, N, dNdx, lam, f_out)
-    for i in range(u.shape[0]):
-        s = dt2 * node_inv_mass[i]
-        for c in range(3):
-            u[i, c] += s * f_out[i, c]
+    """f_out (n_nodes, 3) = G^T lambda; u += dt^2 M_u^-1 G^T lambda.
 
-
-@njit(cache=True)
-def lu_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, b, work, x):
-    """x = A^-1 b from SuperLU factors L U = P_r A P_c (CSC, as `scipy.sparse.linalg.splu` gives them)."""
-    n = b.shape[0]
-    for i in range(n):
-        work[perm_r[i]] = b[i]
-    for j in range(n):                       # L y = P_r b (forward, column-oriented)
-        d = 0.0
-        for k in range(l_ptr[j], l_ptr[j + 1]):
-            if l_idx[k] == j:
-                d = l_val[k]
-        yj = work[j] / d
-        work[j] = yj
-        for k in range(l_ptr[j], l_ptr[j + 1]):
-            i = l_idx[k]
-            if i > j:
-                work[i] -= l_val[k] * yj
-    for j in range(n - 1, -1, -1):           # U w = y (backward)
-        d = 0.0
-        for k in range(u_ptr[j], u_ptr[j + 1]):
-            if u_idx[k] == j:
-                d = u_val[k]
-        wj = work[j] / d
-        work[j] = wj
-        for k in range(u_ptr[j], u_ptr[j + 1]):
-            i = u_idx[k]
-            if i < j:
-                work[i] -= u_val[k] * wj
-    for i in range(n):
-        x[i] = work[perm_c[i]]
+    Only the nodes in `nodes` are visited (cost O(n_dr npe), not O(n_nodes)): f_out must be zero at every other
+    node on entry, as it is when only this kernel writes it (it zeroes the nodes it visits first). u gets each
+    sphere's contribution in turn (the same sum as dt^2 M_u^-1 f_out, summed in another order).
+    """
+    n, npe = N.shape
+    rot = lam.shape[0] > 3 * n
+    for j in range(n):
+        for a in range(npe):
+            i = nodes[j, a]
+            f_out[i, 0] = 0.0
+            f_out[i, 1] = 0.0
+            f_out[i, 2] = 0.0
+    for j in range(n):
+        l0, l1, l2 = lam[3 * j], lam[3 * j + 1], lam[3 * j + 2]
+        m0 = m1 = m2 = 0.0
+        if rot:
+            m0, m1, m2 = 0.5 * lam[3 * n + 3 * j], 0.5 * lam[3 * n + 3 * j + 1], 0.5 * lam[3 * n + 3 * j + 2]
+        for a in range(npe):
+            i = nodes[j, a]
+            na = N[j, a]
+            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+            f0 = na * l0 + (m1 * g2 - m2 * g1)
+            f1 = na * l1 + (m2 * g0 - m0 * g2)
+            f2 = na * l2 + (m0 * g1 - m1 * g0)
+            f_out[i, 0] += f0
+            f_out[i, 1] += f1
+            f_out[i, 2] += f2
+            s = dt2 * node_inv_mass[i]
+            u[i, 0] += s * f0
+            u[i, 1] += s * f1
+            u[i, 2] += s * f2

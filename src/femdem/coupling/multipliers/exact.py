@@ -3,28 +3,46 @@ r"""``exact``: the seed's displacement-level multipliers (§3.2), S lambda = g s
 S = dt^2 (D + G W G^T) with D = M_c^-1 (diagonal, coupled spheres) and W = M_u^-1 (diagonal, FE dofs). Its
 sparsity is that of "spheres sharing an FE node": with FE elements several sphere diameters long a sphere
 shares nodes with hundreds of others, and a direct factorisation of the 6 n_dr x 6 n_dr matrix fills in badly
-(218 s and 0.4 s per solve for n_dr = 2388 spheres in 5 x 5 x 5 hex8 elements, docs/coupling.md §5). The same
+(218 s and 0.4 s per solve for n_dr = 2388 spheres in 5 x 5 x 5 hex8 elements, docs/coupling.md §4). The same
 solution comes from the Woodbury identity, which only factorises a matrix of the size of the overlap's FE dofs::
 
     S^-1 = dt^-2 [D^-1 - D^-1 G_r Q^-1 G_r^T D^-1],      Q = M_r + G_r^T D^-1 G_r
 
-(G_r: the columns of G of the FE dofs that touch a coupled sphere, M_r their masses). Q is the mass matrix of
-the constrained overlap (FE masses plus the sphere masses interpolated to the nodes), with the node-to-node
-sparsity of an FE matrix; it is factorised once by sparse LU and every step costs two mat-vecs with G and one
-pair of triangular solves (SuperLU's factors applied by a Numba kernel: the wrapper's own overhead was most of the
-step). ``direct=True`` factorises S itself (small systems, tests).
+(G_r: the columns of G of the nodes of the coupled spheres' elements, all 3 dofs, M_r their masses). Q is the
+mass matrix of the constrained overlap (FE masses plus the sphere masses interpolated to the nodes), SPD, with
+the node-to-node sparsity of an FE matrix. It is factorised once, Q = L L^T, by `cholesky.Cholesky` in a
+fill-reducing order of the overlap nodes (minimum degree; a node's 3 dofs kept together). Each step is one Numba
+call: y = D^-1 g scattered through G_r^T straight into the permuted right-hand side, the two triangular solves,
+G_r z gathered back, lambda = dt^-2 D^-1 (g - G_r z); no allocation, no Python-level work.
+``direct=True`` factorises S itself with SuperLU (small systems, tests).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import scipy.sparse as sp
+from numba import njit
 from scipy.sparse.linalg import splu
 
-from numba import njit
-
-from femdem.coupling.kernels import csr_matvec, lu_solve
 from femdem.coupling.multipliers import ConstraintSystem, Multiplier
+from femdem.coupling.multipliers.cholesky import Cholesky, node_ordering, sn_solve
+
+
+def overlap_nodes(system: ConstraintSystem) -> np.ndarray:
+    """Sorted FE nodes that a coupled sphere's row of G touches (with `ops`: every node of their elements)."""
+    G = system.G.tocsc()
+    nodes = np.flatnonzero(np.diff(G.indptr) > 0) // 3
+    if system.ops is not None:
+        nodes = np.concatenate([nodes, np.asarray(system.ops.nodes).ravel()])
+    return np.unique(nodes).astype(np.int64)
+
+
+def overlap_matrix(system: ConstraintSystem, nodes: np.ndarray) -> sp.csc_matrix:
+    """Q = M_r + G_r^T D^-1 G_r on the 3 dofs of each of `nodes` (dof 3 k + c of node nodes[k])."""
+    dofs = (3 * nodes[:, None] + np.arange(3)).ravel()
+    Gr = system.G.tocsc()[:, dofs]
+    Q = sp.diags(1.0 / system.fe_inv_mass[dofs]) + Gr.T @ sp.diags(1.0 / system.de_inv_mass) @ Gr
+    return Q.tocsc()
 
 
 class Exact(Multiplier):
@@ -35,54 +53,115 @@ class Exact(Multiplier):
         if direct:
             self._lu = splu(system.matrix())
             return
-        G = system.G.tocsc()
-        cols = np.flatnonzero(np.diff(G.indptr) > 0)
-        self._Gr = G[:, cols].tocsr()
-        self._GrT = self._Gr.T.tocsr()
+        nodes = overlap_nodes(system)
+        Q = overlap_matrix(system, nodes)
+        nr = len(nodes)
+        coo = Q.tocoo()
+        node_pattern = sp.csr_matrix((np.ones(coo.nnz), (coo.row // 3, coo.col // 3)), shape=(nr, nr))
+        node_order = node_ordering(node_pattern)                      # node_order[q]: local node at slot q
+        order = (3 * node_order[:, None] + np.arange(3)).ravel()
+        self.factor = Cholesky(Q, order)
+        self.n_overlap_nodes = nr
+        slot = np.empty(nr, np.int64)
+        slot[node_order] = 3 * np.arange(nr)                          # first permuted dof of each local node
         self._mc = 1.0 / system.de_inv_mass
-        Q = sp.diags(1.0 / system.fe_inv_mass[cols]) + self._GrT @ sp.diags(self._mc) @ self._Gr
-        self._lu = splu(Q.tocsc())
         self._inv_dt2 = 1.0 / system.dt**2
-        self._y = np.empty(G.shape[0])
-        self._b = np.empty(len(cols))
-        self._out = np.empty(G.shape[0])
+        self._b = np.empty(3 * nr)
+        self._out = np.empty(system.G.shape[0])
         self._ops = system.ops
-        self._cols = cols
-        self._full = np.zeros(G.shape[1])
-        L, U = self._lu.L.tocsc(), self._lu.U.tocsc()
-        self._factors = (L.indptr, L.indices, L.data, U.indptr, U.indices, U.data,
-                         self._lu.perm_r.astype(np.int64), self._lu.perm_c.astype(np.int64))
-        self._z = np.empty(len(cols))
-        self._work = np.empty(len(cols))
+        if self._ops is not None:                                     # element-structured G
+            local = np.searchsorted(nodes, np.asarray(self._ops.nodes))
+            self._slot = np.ascontiguousarray(slot[local])            # (n_dr, npe)
+        else:                                                         # CSR G with columns in the factor's order
+            perm_dof = np.empty(3 * nr, np.int64)
+            perm_dof[order] = np.arange(3 * nr)
+            dofs = (3 * nodes[:, None] + np.arange(3)).ravel()
+            Gp = system.G.tocsc()[:, dofs].tocoo()
+            Gp = sp.csr_matrix((Gp.data, (Gp.row, perm_dof[Gp.col])), shape=Gp.shape)
+            Gp.sort_indices()
+            GpT = Gp.T.tocsr()
+            GpT.sort_indices()
+            self._csr = (Gp.indptr.astype(np.int64), Gp.indices.astype(np.int64), Gp.data,
+                         GpT.indptr.astype(np.int64), GpT.indices.astype(np.int64), GpT.data)
+            self._y = np.empty(system.G.shape[0])
 
     def solve(self, g: np.ndarray) -> np.ndarray:
         if self.direct:
             return self._lu.solve(g)
-        y, out = self._y, self._out
-        np.multiply(self._mc, g, out=y)
-        if self._ops is not None:         # element-structured G: scatter, solve on the overlap dofs, gather
-            self._ops.rmatvec(y, self._full)
-            f = self._factors
-            _solve_overlap(f[0], f[1], f[2], f[3], f[4], f[5], f[6], f[7], self._cols, self._full, self._b, self._z,
-                           self._work)
-            self._ops.matvec(self._full, out)
+        f = self.factor
+        sn = f.sn
+        if self._ops is not None:
+            o = self._ops
+            _solve_structured(self._slot, o.N, o.dNdx, g, self._mc, self._inv_dt2,
+                              sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._b, self._out)
         else:
-            Gr, GrT = self._Gr, self._GrT
-            csr_matvec(GrT.indptr, GrT.indices, GrT.data, y, self._b)
-            z = self._lu.solve(self._b)
-            csr_matvec(Gr.indptr, Gr.indices, Gr.data, z, out)
-        out *= self._mc
-        np.subtract(y, out, out=out)
-        out *= self._inv_dt2
-        return out
+            c = self._csr
+            _solve_csr(c[0], c[1], c[2], c[3], c[4], c[5], g, self._mc, self._inv_dt2,
+                       sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._y, self._b, self._out)
+        return self._out
 
 
 @njit(cache=True)
-def _solve_overlap(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, cols, full, b, z, work):
-    """full <- Q^-1 full restricted to the overlap dofs `cols` (zero elsewhere)."""
-    for k in range(cols.shape[0]):
-        b[k] = full[cols[k]]
-    lu_solve(l_ptr, l_idx, l_val, u_ptr, u_idx, u_val, perm_r, perm_c, b, work, z)
-    full[:] = 0.0
-    for k in range(cols.shape[0]):
-        full[cols[k]] = z[k]
+def _solve_structured(slot, N, dNdx, g, mc, inv_dt2, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, out):
+    """out = S^-1 g by Woodbury; G per sphere (its element's N, grad N), slot[j, a] = first permuted dof of
+    node a of sphere j's element in the factor's order."""
+    n, npe = N.shape
+    rot = g.shape[0] > 3 * n
+    b[:] = 0.0
+    for j in range(n):                       # b = G_r^T D^-1 g, in the factor's order
+        l0, l1, l2 = mc[3 * j] * g[3 * j], mc[3 * j + 1] * g[3 * j + 1], mc[3 * j + 2] * g[3 * j + 2]
+        m0 = m1 = m2 = 0.0
+        if rot:
+            r = 3 * n + 3 * j
+            m0, m1, m2 = 0.5 * mc[r] * g[r], 0.5 * mc[r + 1] * g[r + 1], 0.5 * mc[r + 2] * g[r + 2]
+        for a in range(npe):
+            q = slot[j, a]
+            na = N[j, a]
+            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+            b[q] += na * l0 + (m1 * g2 - m2 * g1)
+            b[q + 1] += na * l1 + (m2 * g0 - m0 * g2)
+            b[q + 2] += na * l2 + (m0 * g1 - m1 * g0)
+    sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
+    for j in range(n):                       # out = dt^-2 D^-1 (g - G_r z)
+        d0 = d1 = d2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(npe):
+            q = slot[j, a]
+            z0, z1, z2 = b[q], b[q + 1], b[q + 2]
+            na = N[j, a]
+            d0 += na * z0
+            d1 += na * z1
+            d2 += na * z2
+            if rot:
+                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+                w0 += g1 * z2 - g2 * z1
+                w1 += g2 * z0 - g0 * z2
+                w2 += g0 * z1 - g1 * z0
+        r = 3 * j
+        out[r] = inv_dt2 * mc[r] * (g[r] - d0)
+        out[r + 1] = inv_dt2 * mc[r + 1] * (g[r + 1] - d1)
+        out[r + 2] = inv_dt2 * mc[r + 2] * (g[r + 2] - d2)
+        if rot:
+            r = 3 * n + 3 * j
+            out[r] = inv_dt2 * mc[r] * (g[r] - 0.5 * w0)
+            out[r + 1] = inv_dt2 * mc[r + 1] * (g[r + 1] - 0.5 * w1)
+            out[r + 2] = inv_dt2 * mc[r + 2] * (g[r + 2] - 0.5 * w2)
+
+
+@njit(cache=True)
+def _solve_csr(g_ptr, g_idx, g_val, gt_ptr, gt_idx, gt_val, g, mc, inv_dt2, first, rptr, rows, off, blocks, inv_diag,
+               tmp, acc, y, b, out):
+    """out = S^-1 g by Woodbury with G_r as CSR (columns in the factor's order) and its transpose."""
+    for r in range(g.shape[0]):
+        y[r] = mc[r] * g[r]
+    for q in range(b.shape[0]):
+        s = 0.0
+        for k in range(gt_ptr[q], gt_ptr[q + 1]):
+            s += gt_val[k] * y[gt_idx[k]]
+        b[q] = s
+    sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)
+    for r in range(g.shape[0]):
+        s = 0.0
+        for k in range(g_ptr[r], g_ptr[r + 1]):
+            s += g_val[k] * b[g_idx[k]]
+        out[r] = inv_dt2 * mc[r] * (g[r] - s)
