@@ -1,9 +1,12 @@
 """Cost of the multiplier step within a coupled step: ``python -m femdem.coupling.bench [--steps N]``.
 
-Prints one JSON line per multiplier variant: spheres, coupled spheres, FE nodes, seconds per coupled step,
-seconds per multiplier step (residual, solve, corrections: steps (3)-(5) of `femdem.coupling.solver`) and their
-ratio ``multiplier_share``. The case is the reflection study's bar at its full size with a 6-layer overlap
-(the widest overlap it runs is 9) and the patch block.
+Prints one JSON line per multiplier variant: spheres, coupled spheres, FE nodes, overlap nodes and entries of
+the Cholesky factor of ``exact``, seconds per coupled step, seconds per multiplier step (residual, solve,
+corrections: steps (3)-(5) of `femdem.coupling.solver`) and their ratio ``multiplier_share``; set-up (model
+build and factorisation) is timed apart. The cases are the reflection study's bar at its full size with a
+6-layer overlap (the widest overlap it runs is 9) and the patch block; ``--block N C`` instead runs a bigger
+cube-in-cube block (N^3 hex8 of ``--elem-size``, the central C^3 elements DE-only, one overlap layer, spheres of
+``--radius``), thousands of coupled spheres as in the slab impact.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ import json
 import time
 
 
-def measure(model, steps: int) -> dict:
+def measure(model, steps: int, setup_seconds: float = float("nan")) -> dict:
     from femdem.coupling import CoupledSolver
 
     sol = CoupledSolver(model)
@@ -25,10 +28,37 @@ def measure(model, steps: int) -> dict:
     for _ in range(steps):
         sol.step()
     total = time.perf_counter() - t0
-    return {"multiplier": model.multiplier.name, "spheres": int(model.dem.n_particles),
+    m = model.multiplier
+    inner = getattr(m, "inner", m)
+    factor = getattr(inner, "factor", None)
+    return {"multiplier": m.name, "spheres": int(model.dem.n_particles),
             "coupled_spheres": int(model.n_coupled), "fe_nodes": int(model.fe.n_nodes),
+            "fe_elements": int(model.fe.n_elems),
+            "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
+            "factor_entries": None if factor is None else factor.nnz,
+            "setup_seconds": setup_seconds, "steps": steps,
             "step_seconds": total / steps, "multiplier_seconds": sol.multiplier_seconds / steps,
             "multiplier_share": sol.multiplier_seconds / total}
+
+
+def cube_block(n_elem: int, core: int, elem_size: float, radius: float, seed: int = 1):
+    """Cube-in-cube block: n_elem^3 hex8, the central core^3 DE-only, one overlap layer packed with spheres."""
+    from femdem import fem
+    from femdem.coupling import bridging_domain, build_parts
+    from femdem.dem.packing import pack_region
+    from femdem.dem.regions import Box
+    from femdem.studies.patch import elastic_params
+
+    if not (n_elem >= core + 2 and core >= 1 and (n_elem - core) % 2 == 0):
+        raise SystemExit(f"--block {n_elem} {core}: need N >= C + 2, C >= 1 and N - C even")
+    h = elem_size
+    lo = (n_elem - core) // 2 * h
+    mesh = fem.box_mesh([0, 0, 0], [n_elem * h] * 3, counts=(n_elem,) * 3)
+    core_box = Box((lo,) * 3, (lo + core * h,) * 3)
+    pk = pack_region(Box((lo - h,) * 3, (lo + (core + 1) * h,) * 3), radius, 0.3, seed=seed)
+    br = bridging_domain(core_box, mesh, pk.particle_x, pk.particle_radius, 1)
+    fe, dem = build_parts(br, fem.LinearElastic(34e9, 0.2, 2400.0), elastic_params(), density=2400.0 / 0.6)
+    return br, fe, dem
 
 
 def main(argv=None) -> int:
@@ -39,7 +69,23 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--layers", type=int, default=6)
+    p.add_argument("--block", type=int, nargs=2, metavar=("N", "C"), default=None,
+                   help="run the N^3 block with a C^3 DE core instead of the bar and the patch block")
+    p.add_argument("--elem-size", type=float, default=5e-3)
+    p.add_argument("--radius", type=float, default=1e-3)
+    p.add_argument("--variants", default="exact,diagonal,relaxed_diagonal", help="with --block")
     args = p.parse_args(argv)
+    if args.block is not None:
+        t0 = time.perf_counter()
+        br, fe, dem = cube_block(args.block[0], args.block[1], args.elem_size, args.radius)
+        build = time.perf_counter() - t0
+        case = f"block {args.block[0]}^3 hex8 of {args.elem_size * 1e3:g} mm, {args.block[1]}^3 core, R {args.radius * 1e3:g} mm"
+        print(json.dumps({"case": case, "build_seconds": build}))
+        for name in args.variants.split(","):
+            t0 = time.perf_counter()
+            model = couple(fe, dem, br, multiplier=name)
+            print(json.dumps(dict(case=case, **measure(model, args.steps, time.perf_counter() - t0))), flush=True)
+        return 0
     bar = Bar(dict(FULL, layer_list=[0, 3, 6, 9]))
     for name in ("exact", "diagonal", "relaxed", "relaxed_diagonal"):
         print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **measure(bar.coupled(args.layers, name),

@@ -4,11 +4,18 @@ Flat dof layout: FE dof ``3 i + c``; constraint rows ``3 j + c`` (translations o
 ``3 n_dr + 3 j + c`` (rotations). Matrices are CSR arrays (indptr, indices, data). Fusing the sparse products with
 the gathers and scatters of the coupled spheres keeps the multiplier step free of Python-level temporaries
 (scipy's mat-vec and NumPy fancy indexing cost ~5-10 us per call, more than the arithmetic here).
+Inner loops that should vectorise index from 0 into slices: with an offset (``a[o + i]``) Numba's
+negative-index wrap-around check keeps LLVM from vectorising (4x slower on a plain axpy here).
 """
 
 from __future__ import annotations
 
 from numba import njit
+
+#: the per-sphere kernels are bound by floating-point throughput (~18 flops per element node, scalar code):
+#: letting LLVM fuse a * b + c into one FMA (and nothing else: no reassociation, no finite-math assumptions)
+#: makes them ~20 % faster; results change at round-off level only and stay deterministic.
+CONTRACT = {"contract"}
 
 
 @njit(cache=True)
@@ -48,7 +55,7 @@ def correct_fe(gt_indptr, gt_indices, gt_data, lam, fe_inv, dt2, u, f_out):
         u[row] += dt2 * fe_inv[row] * s
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=CONTRACT)
 def correct_spheres(coupled, de_inv, lam, dt, x, v, theta, omega, v0, w0):
     """Corrections of the coupled spheres (-lambda on them) and the multiplier work on them,
     -dt/2 lambda . (v(t - dt/2) + v(t + dt/2)) [J]; v0, w0 hold the coupled spheres' v(t - dt/2).
@@ -128,7 +135,7 @@ def apply_gt(nodes, N, dNdx, lam, out):
             out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=CONTRACT)
 def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
     """out = [d~_c - K u~ ; theta~_c - H u~] (rotation rows when out has 6 n_dr entries), one pass."""
     n, npe = N.shape
@@ -158,7 +165,7 @@ def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
             out[3 * n + 3 * j + 2] = theta[p, 2] - 0.5 * w2
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=CONTRACT)
 def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
     """f_out (n_nodes, 3) = G^T lambda; u += dt^2 M_u^-1 G^T lambda.
 

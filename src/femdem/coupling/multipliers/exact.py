@@ -24,6 +24,7 @@ import scipy.sparse as sp
 from numba import njit
 from scipy.sparse.linalg import splu
 
+from femdem.coupling.kernels import CONTRACT
 from femdem.coupling.multipliers import ConstraintSystem, Multiplier
 from femdem.coupling.multipliers.cholesky import Cholesky, node_ordering, sn_solve
 
@@ -101,7 +102,7 @@ class Exact(Multiplier):
         return self._out
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=CONTRACT)
 def _solve_structured(slot, N, dNdx, g, mc, inv_dt2, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, out):
     """out = S^-1 g by Woodbury; G per sphere (its element's N, grad N), slot[j, a] = first permuted dof of
     node a of sphere j's element in the factor's order."""
