@@ -36,7 +36,9 @@ def run_bad(tmp_path, capsys, case_path, *extra):
     (("duration = 1.2e-4", "duration = -1.0"), "case.toml: run.duration = -1: must be > 0"),
     (("hi = [0.012, 0.012, 0.024]", "hi = [0.012, -0.012, 0.024]"),
      "case.toml: dem.packing.region.hi = [0.012, -0.012, 0.024]: must be > lo on every axis"),
-    (("[run]", "[coupling]\nmethod = \"exact\"\n[run]"), "case.toml: coupling: unknown section"),
+    (("[run]", "[coupling]\nmultiplyer = \"exact\"\n[run]"),
+     "case.toml: coupling.multiplyer: unknown key (did you mean `multiplier`?)"),
+    (("[run]", "[coupling]\nlayers = 2\n[run]"), "case.toml: coupling = {...}: needs both a [dem] and a [fem] section"),
     (("[run]\n", "[run]\nsteps = 10\n"), "case.toml: run.steps: unknown key"),
     # regions that do not intersect what they should hold
     (("hi = [1, 1, 0.0015]", "hi = [1, 1, -0.5]"), "case.toml: supports.0.region: box selects no sphere of [dem]"),

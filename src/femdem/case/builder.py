@@ -65,7 +65,9 @@ def _extent(points: np.ndarray) -> str:
     return ", ".join(f"{a} {l:.4g}..{h:.4g}" for a, l, h in zip("xyz", lo, hi))
 
 
-def _held_sets(loaded: LoadedCase, which: str, points: np.ndarray, what: str) -> list[HeldSet]:
+def _held_sets(loaded: LoadedCase, which: str, points: np.ndarray, what: str, *, allow_empty=()) -> list[HeldSet]:
+    """The supports acting on `points` of region `which`; supports whose index is in `allow_empty` may select
+    nothing here (a coupled model: a support holds spheres, nodes or both)."""
     case = loaded.case
     tol = 1e-9 * float(np.max(np.ptp(points, axis=0)) or 1.0)
     out = []
@@ -73,6 +75,8 @@ def _held_sets(loaded: LoadedCase, which: str, points: np.ndarray, what: str) ->
         if s.applies_to not in ("all", which):
             continue
         ids = select(points, s.region, tol)
+        if len(ids) == 0 and k in allow_empty:
+            continue
         if len(ids) == 0:
             raise InputError(f"{loaded.path}: supports.{k}.region: {s.region.shape} selects no {what} of "
                              f"[{which}] (they span {_extent(points)})")
@@ -123,9 +127,51 @@ def dem_packing(loaded: LoadedCase):
 def build(loaded: LoadedCase, checkpoint: dict | None = None) -> Built:
     """The parts of a case and the global time step (see module docstring)."""
     case = loaded.case
+    if case.coupling is not None:
+        return _build_coupled(loaded, checkpoint)
     if case.dem is not None:
         return _build_dem(loaded, checkpoint)
     return _build_fem(loaded, checkpoint)
+
+
+def _impactor(loaded: LoadedCase, params):
+    """The `[impactor]` as an ImpactorDriver (None without one)."""
+    from femdem.solver.extras import make_impactor
+
+    case = loaded.case
+    if case.impactor is None:
+        return None
+    e_c = case.fem.young if case.fem is not None else _calibrated_young()
+    try:
+        return make_impactor(case.impactor, e_c, params.young_de, case.run.gravity)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: {exc}") from None
+
+
+def _calibrated_young() -> float:
+    """Macroscopic E of the built-in calibration (the Hertz law of an impactor on a DEM-only target)."""
+    from femdem.studies.uniaxial import TARGET_YOUNG
+
+    return TARGET_YOUNG
+
+
+def _check_impactor_start(loaded: LoadedCase, drv, x, r, extra_points=None) -> None:
+    try:
+        drv.imp.check_start(x, r)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: {exc}") from None
+    if extra_points is not None and len(extra_points):
+        d = np.linalg.norm(extra_points - drv.imp.position, axis=1) - drv.imp.radius
+        if d.min() < 0.0:
+            raise InputError(f"{loaded.path}: impactor.position = {drv.imp.position.tolist()}: starts inside the "
+                             f"FE mesh (node {int(d.argmin())} lies {-d.min():.3g} m inside the impactor)")
+
+
+def _monitors(loaded: LoadedCase, **where):
+    from femdem.solver.extras import Monitors
+
+    specs = loaded.case.output.monitors
+    return Monitors(specs, source=str(loaded.path), **where) if specs else None
 
 
 def _check_dt(loaded: LoadedCase, dt_critical: float) -> float:
@@ -152,12 +198,24 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
     model = build_model(x, r, params, density=de_density(density, r, volume))
     solver = DEMSolver(model, dt_safety=case.run.dt_safety, damping=dem.damping, contacts=dem.contacts,
                        contact_skin=dem.contact_skin)
+    drv = _impactor(loaded, params)
+    if drv is not None:
+        solver.dt_critical = min(solver.dt_critical, drv.imp.stable_step(model.particle_radius, model.particle_mass))
+        if checkpoint is None:
+            _check_impactor_start(loaded, drv, model.particle_x0, model.particle_radius)
     solver.dt = _check_dt(loaded, solver.dt_critical)
     if checkpoint is None:
         solver.state.particle_v[:] = np.array(dem.initial_velocity)
+    g = np.asarray(case.run.gravity, float)
+    if np.any(g):
+        solver.external_force[:] = model.particle_mass[:, None] * g[None, :]
     supports = _held_sets(loaded, "dem", model.particle_x0, "sphere")
     part = DEMPart(solver, supports, volume=volume, energy_growth=case.run.energy_growth,
                    particles=case.output.particles, links=case.output.links)
+    part.impactor = drv
+    if drv is not None:
+        part.watch.floor = drv.imp.kinetic_energy()
+    part.monitors = _monitors(loaded, particle_x0=model.particle_x0, particle_radius=model.particle_radius)
     if checkpoint is not None:
         part.restore(checkpoint)
         if float(checkpoint["dem/dt"]) != solver.dt:
@@ -173,13 +231,52 @@ def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
     from femdem import fem
 
     case, spec = loaded.case, loaded.case.fem
-    if spec.mesh is not None:
-        mesh = fem.read_mesh(loaded.resolve_path(spec.mesh))
-    else:
-        etype = fem.ElementType.HEX8 if spec.element == "hex8" else fem.ElementType.TET4
-        mesh = fem.box_mesh(spec.box.lo, spec.box.hi, spec.box.elem_size, elem_type=etype)
+    mesh = _fe_mesh(loaded)
     material = fem.LinearElastic(spec.young, spec.poisson, spec.density)
     held = _held_sets(loaded, "fem", mesh.node_x, "node")
+    fixed, velocities, pressures = _fe_conditions(loaded, mesh, held)
+    damping = fem.Damping(mass=spec.damping_mass, stiffness=spec.damping_stiffness)
+    try:
+        model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
+                                damping=damping)
+        g = np.asarray(case.run.gravity, float)
+        if np.any(g):       # the weight M g needs the lumped masses: build again with it
+            model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
+                                    damping=damping, forces=[fem.NodalForce(np.arange(mesh.n_nodes),
+                                                                            model.node_mass[:, None] * g)])
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: supports: {exc}") from None
+    state = fem.FEState.zeros(model)
+    dt_crit = fem.critical_time_step(model)
+    dt = _check_dt(loaded, dt_crit)
+    part = FEPart(model, state, held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
+    part.monitors = _monitors(loaded, fe_mesh=mesh)
+    if checkpoint is None:
+        state.node_v[:] = np.array(spec.initial_velocity)
+        part.start()
+    else:
+        part.restore(checkpoint)
+        if float(checkpoint["fem/dt"]) != dt:
+            raise InputError(f"{loaded.path}: run.dt = {dt:.6g} s differs from the checkpoint's "
+                             f"{float(checkpoint['fem/dt']):.6g} s; a restart keeps the time step")
+    return Built(parts=[part], dt=dt, dt_critical=dt_crit)
+
+
+def _fe_mesh(loaded: LoadedCase):
+    from femdem import fem
+
+    spec = loaded.case.fem
+    if spec.mesh is not None:
+        return fem.read_mesh(loaded.resolve_path(spec.mesh))
+    etype = fem.ElementType.HEX8 if spec.element == "hex8" else fem.ElementType.TET4
+    return fem.box_mesh(spec.box.lo, spec.box.hi, spec.box.elem_size, elem_type=etype)
+
+
+def _fe_conditions(loaded: LoadedCase, mesh, held):
+    """Fixed and driven components of the supports and the pressure loads on `mesh`."""
+    from femdem import fem
+
+    spec = loaded.case.fem
     fixed, velocities = [], []
     for h in held:
         if h.fixed:
@@ -196,22 +293,95 @@ def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
             raise InputError(f"{loaded.path}: fem.pressure.{k}.region: {p.region.shape} holds no boundary face of "
                              f"the mesh (nodes span {_extent(mesh.node_x)})")
         pressures.append(fem.Pressure(faces, p.pressure, history_function(p.history, p.time)))
+    return fixed, velocities, pressures
+
+
+def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
+    """DE core + overlap + FE (femdem.coupling), with the impactor, supports, gravity and monitors."""
+    from femdem import fem
+    from femdem.coupling import CoupledSolver, bridging_domain, build_parts, couple
+    from femdem.dem.model import de_density
+    from femdem.fem.mesh import boundary_faces
+    from femdem.solver.coupled_part import CoupledPart
+    from femdem.solver.extras import default_core, impact_surface_stiffness
+
+    case, dem, spec, cs = loaded.case, loaded.case.dem, loaded.case.fem, loaded.case.coupling
+    src = str(loaded.path)
+    params, density = dem_params(loaded)
+    if checkpoint is None:
+        x, r, volume = dem_packing(loaded)
+    else:
+        x, r = checkpoint["coupled/input_x"], checkpoint["coupled/input_r"]
+        volume = float(checkpoint["coupled/input_volume"])
+    mesh = _fe_mesh(loaded)
+    drv = _impactor(loaded, params)
+    region = region_object(cs.region) if cs.region is not None else default_core(drv.imp, mesh, cs.core_factor, src)
+    try:
+        br = bridging_domain(region, mesh, x, r, cs.layers, floor=cs.floor)
+    except InputError as exc:
+        raise InputError(f"{src}: {exc}") from None
+    n_sup = range(len(case.supports))
+    fe_held = _held_sets(loaded, "fem", br.fe_mesh.node_x, "node", allow_empty=n_sup)
+    de_held = _held_sets(loaded, "dem", br.particle_x, "sphere", allow_empty=n_sup)
+    for k, s in enumerate(case.supports):
+        name = s.name or f"support{k}"
+        if not any(h.name == name for h in fe_held + de_held):
+            raise InputError(f"{src}: supports.{k}.region: {s.region.shape} selects no sphere and no node of the "
+                             f"model (spheres span {_extent(br.particle_x)}; nodes {_extent(br.fe_mesh.node_x)})")
+    fixed, velocities, pressures = _fe_conditions(loaded, br.fe_mesh, fe_held)
+    material = fem.LinearElastic(spec.young, spec.poisson, spec.density)
     damping = fem.Damping(mass=spec.damping_mass, stiffness=spec.damping_stiffness)
     try:
-        model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
-                                damping=damping)
+        fe, dm = build_parts(br, material, params, density=de_density(density, r, volume), fixed=fixed,
+                             velocities=velocities, pressures=pressures, damping=damping)
     except InputError as exc:
-        raise InputError(f"{loaded.path}: supports: {exc}") from None
-    state = fem.FEState.zeros(model)
-    dt_crit = fem.critical_time_step(model)
-    dt = _check_dt(loaded, dt_crit)
-    part = FEPart(model, state, held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
+        raise InputError(f"{src}: {exc}") from None
+    kw = dict(multiplier=cs.multiplier, relaxation=cs.relaxation, rotations=cs.rotations)
+    try:
+        model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
+        dt_crit = min(model.dt_fe, model.dt_de)
+        if drv is not None:
+            dt_crit = min(dt_crit, drv.imp.stable_step(dm.particle_radius, dm.particle_mass))
+        dt = _check_dt(loaded, dt_crit)
+        if dt != model.dt:
+            model = couple(fe, dm, br, dt=dt, **kw)
+    except InputError as exc:
+        raise InputError(f"{src}: {exc}") from None
+    sol = CoupledSolver(model, damping=dem.damping, contacts=dem.contacts)
+    if drv is not None:
+        faces, _ = boundary_faces(br.fe_mesh)
+        drv.node_ids = np.unique(faces)
+        drv.node_k = impact_surface_stiffness(spec.young, br.elem_size)
+        if checkpoint is None:
+            _check_impactor_start(loaded, drv, dm.particle_x0, dm.particle_radius,
+                                  br.fe_mesh.node_x[drv.node_ids])
+    dem_part = DEMPart(sol.dem, de_held, volume=volume, energy_growth=case.run.energy_growth,
+                       particles=case.output.particles, links=case.output.links)
+    dem_part.particle_alpha = br.particle_alpha
+    fe_part = FEPart(fe, sol.fe_state, fe_held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
+    fe_part.work = sol.fe_work
+    ft = cs.tensile_strength if cs.tensile_strength is not None else _target_tensile_strength()
+    part = CoupledPart(sol, dem_part, fe_part, impactor=drv, gravity=case.run.gravity,
+                       tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume),
+                       monitors=_monitors(loaded, particle_x0=dm.particle_x0, particle_radius=dm.particle_radius,
+                                          de_region=region, fe_mesh=br.fe_mesh))
+    if drv is not None:
+        dem_part.watch.floor = fe_part.watch.floor = drv.imp.kinetic_energy()
     if checkpoint is None:
-        state.node_v[:] = np.array(spec.initial_velocity)
-        part.start()
+        sol.dem.state.particle_v[:] = np.array(dem.initial_velocity)
+        sol.fe_state.node_v[:] = np.array(spec.initial_velocity)
     else:
         part.restore(checkpoint)
-        if float(checkpoint["fem/dt"]) != dt:
-            raise InputError(f"{loaded.path}: run.dt = {dt:.6g} s differs from the checkpoint's "
-                             f"{float(checkpoint['fem/dt']):.6g} s; a restart keeps the time step")
-    return Built(parts=[part], dt=dt, dt_critical=dt_crit)
+        if float(checkpoint["dem/dt"]) != dt:
+            raise InputError(f"{src}: run.dt = {dt:.6g} s differs from the checkpoint's "
+                             f"{float(checkpoint['dem/dt']):.6g} s; a restart keeps the time step")
+    from femdem.materials.params_file import params_to_dict
+
+    return Built(parts=[part], dt=dt, dt_critical=dt_crit, info={"dem": params_to_dict(params, density)},
+                 packing=(x, r))
+
+
+def _target_tensile_strength() -> float:
+    from femdem.studies.uniaxial import TARGET_TENSILE_STRENGTH
+
+    return TARGET_TENSILE_STRENGTH

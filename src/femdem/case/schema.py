@@ -1,13 +1,10 @@
 """The case file schema (TOML), one pydantic model per section. SI units: m, kg, s, N, Pa, J; angles in degrees.
 
-A case describes what exists today: a DEM region (`[dem]`), an FE region (`[fem]`), kinematic supports
-(`[[supports]]`), outputs (`[output]`) and the run (`[run]`). Every key is typed and checked; an unknown key is
-rejected with a suggestion. `docs/case-reference.md` is generated from this module
-(``python -m femdem.case.reference``), so the field descriptions below are the user documentation.
-
-Sections planned but not built yet (the bridging-domain ``[coupling]``, the ``[impactor]``) are *not* in the schema,
-so a case that uses them is rejected like any unknown section rather than silently ignored. They slot in as
-further optional fields of `Case`.
+A case holds a DEM region (`[dem]`), an FE region (`[fem]`), both tied by a bridging domain (`[coupling]`), a
+rigid impactor (`[impactor]`), kinematic supports (`[[supports]]`), outputs (`[output]`, with monitored points
+`[[output.monitors]]`) and the run (`[run]`). Every key is typed and checked; an unknown key is rejected with a
+suggestion. `docs/case-reference.md` is generated from this module (``python -m femdem.case.reference``), so the
+field descriptions below are the user documentation.
 """
 
 from __future__ import annotations
@@ -208,6 +205,71 @@ class Support(Section):
         return self
 
 
+class Coupling(Section):
+    """The bridging domain between `[dem]` and `[fem]` (docs/coupling.md): the DE core is `region`; the FE mesh
+    keeps the elements outside it; the overlap is `layers` element layers around the core, where
+    alpha goes linearly from 0 (DE side) to 1 (FE side) and every sphere is tied to the FE field by Lagrange
+    multipliers. The spheres of `[dem.packing]` beyond the overlap are dropped, so one packing of the whole
+    structure serves the coupled and the pure-DEM model."""
+
+    region: Region | None = F(None, doc="the DE core (box, cylinder or sphere); default with an `[impactor]`: a "
+                              "box through the FE mesh's thickness along the impact direction, centred under "
+                              "the impactor, of half-width `core_factor` x (impactor radius + thickness)")
+    core_factor: float = F(1.0, doc="size of the default core region (see `region`)", gt=0)
+    layers: int = F(2, doc="FE element layers across the overlap (0: tie the interface spheres to the FE faces)",
+                    ge=0)
+    multiplier: Literal["exact", "diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min"] = F(
+        "exact", doc="how the multipliers are solved (docs/coupling.md §4)")
+    relaxation: float | None = F(None, doc="r of the relaxed and penalty variants (default: the number of DE "
+                                 "layers across the overlap)", ge=1)
+    rotations: bool = F(True, doc="tie the sphere rotations to 1/2 curl u as well as the translations")
+    floor: float = F(1e-3, doc="floor of the weights alpha and 1 - alpha (no mass vanishes)", gt=0, lt=0.5)
+    stress_warning: bool = F(True, doc="warn when an FE element's largest principal stress passes the concrete "
+                             "tensile strength of the DE law's calibration (the DE core is too small)")
+    tensile_strength: float | None = F(None, unit="Pa", doc="macroscopic f_t for that warning (default: 3.2e6, "
+                                       "the built-in calibration's target)", gt=0)
+
+
+class Impactor(Section):
+    """A rigid sphere (a rock, a ball) hitting the spheres (contact law: docs/impactor.md) and, where it can reach
+    them, the FE surface nodes (penalty, same law with the element size as the sphere radius). Give `mass` or
+    `density`."""
+
+    shape: Literal["sphere"] = F("sphere", doc="impactor shape (more to come)")
+    radius: float = F(unit="m", doc="radius", gt=0)
+    mass: float | None = F(None, unit="kg", doc="mass", gt=0)
+    density: float | None = F(None, unit="kg/m^3", doc="or the density (mass = density x 4/3 pi radius^3)", gt=0)
+    position: Vec3 = F(unit="m", doc="centre at t = 0 (must not overlap the target)")
+    velocity: Vec3 = F(unit="m/s", doc="velocity at t = 0 (must point towards the target)")
+    law: Literal["linear", "hertz"] = F("hertz", doc="normal contact law")
+    young: float = F(50e9, unit="Pa", doc="impactor Young's modulus (Hertz law)", gt=0)
+    poisson: float = F(0.25, doc="impactor Poisson's ratio (Hertz law)", ge=0, lt=0.5)
+    friction: float = F(0.5, doc="Coulomb friction coefficient mu", ge=0)
+    shear_ratio: float = F(0.2, doc="tangential / normal contact stiffness", ge=0, le=1)
+
+    @model_validator(mode="after")
+    def _mass(self):
+        if (self.mass is None) == (self.density is None):
+            raise CaseRuleError("mass", self.mass, "give either `mass` or `density`, not both")
+        return self
+
+    @property
+    def total_mass(self) -> float:
+        import math
+
+        return self.mass if self.mass is not None else self.density * 4.0 / 3.0 * math.pi * self.radius ** 3
+
+
+class Monitor(Section):
+    """A monitored point `[[output.monitors]]`: its displacement in history.csv (`NAME_disp_x`, ...). In the DE
+    region, the mean displacement of the spheres whose centre lies within `radius` of the point; in the FE region
+    the field interpolated at the point."""
+
+    name: str = F(doc="label of the history columns")
+    point: Vec3 = F(unit="m", doc="where")
+    radius: float | None = F(None, unit="m", doc="DE averaging radius (default: 1.5 mean sphere diameters)", gt=0)
+
+
 class Output(Section):
     """What is written into the output folder (see docs/user-guide.md, "Outputs")."""
 
@@ -219,6 +281,7 @@ class Output(Section):
     particles: bool = F(True, doc="write particles.pvd (spheres as points)")
     links: bool = F(False, doc="write links.pvd (links as line cells; they are many)")
     fe: bool = F(True, doc="write fe.pvd (the FE mesh)")
+    monitors: list[Monitor] = F([], doc="monitored points `[[output.monitors]]`")
 
 
 class Run(Section):
@@ -231,13 +294,17 @@ class Run(Section):
     checkpoint_every: int = F(10000, doc="steps between checkpoints (0: only at the end and on Ctrl-C)", ge=0)
     energy_growth: float = F(100.0, doc="runaway check: a region's energy may grow by at most this factor "
                              "between two history rows (above its largest value so far)", gt=1)
+    gravity: Vec3 = F([0.0, 0.0, 0.0], unit="m/s^2", doc="gravity acting on every region and the impactor "
+                      "(applied from t = 0: the structure is not pre-stressed by its weight)")
 
 
 class Case(Section):
-    """A femdem case. At least one of `[dem]`, `[fem]`."""
+    """A femdem case. At least one of `[dem]`, `[fem]`; both need `[coupling]`."""
 
     dem: DEM | None = F(None, doc="the DEM region")
     fem: FEM | None = F(None, doc="the FE region")
+    coupling: Coupling | None = F(None, doc="the bridging domain (with both `[dem]` and `[fem]`)")
+    impactor: Impactor | None = F(None, doc="a rigid impactor (needs `[dem]`)")
     supports: list[Support] = F([], doc="kinematic supports `[[supports]]`")
     output: Output = F(Output(), doc="outputs")
     run: Run = F(doc="the time loop")
@@ -246,9 +313,17 @@ class Case(Section):
     def _regions(self):
         if self.dem is None and self.fem is None:
             raise CaseRuleError("dem", None, "a case needs a [dem] or a [fem] section (or both)")
-        if self.dem is not None and self.fem is not None:
-            raise CaseRuleError("fem", "", "[dem] and [fem] together need the bridging-domain coupling, which is "
-                                "not available yet; run them as separate cases")
+        if self.dem is not None and self.fem is not None and self.coupling is None:
+            raise CaseRuleError("coupling", None, "is missing ([dem] and [fem] together are tied by a [coupling] "
+                                "section)")
+        if self.coupling is not None and (self.dem is None or self.fem is None):
+            raise CaseRuleError("coupling", "", "needs both a [dem] and a [fem] section")
+        if self.impactor is not None and self.dem is None:
+            raise CaseRuleError("impactor", "", "needs a [dem] section (the impactor hits the spheres)")
+        if self.coupling is not None and self.coupling.region is None and self.impactor is None:
+            raise CaseRuleError("coupling.region", None, "is missing (the default core needs an [impactor])")
+        if self.coupling is not None and self.coupling.region is not None and self.coupling.region.shape == "plane":
+            raise CaseRuleError("coupling.region.shape", "plane", "the DE core must be a box, cylinder or sphere")
         for k, s in enumerate(self.supports):
             if s.applies_to == "dem" and self.dem is None or s.applies_to == "fem" and self.fem is None:
                 raise CaseRuleError(f"supports.{k}.applies_to", s.applies_to, f"the case has no [{s.applies_to}]")

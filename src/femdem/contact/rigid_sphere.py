@@ -102,6 +102,7 @@ class RigidSphereImpactor:
     gravity: np.ndarray = field(default_factory=lambda: np.zeros(3))
     force: np.ndarray = field(default_factory=lambda: np.zeros(3))
     contacts: int = 0
+    node_contacts: int = 0
     _fs: np.ndarray | None = None
     _reaction: np.ndarray | None = None
 
@@ -139,6 +140,15 @@ class RigidSphereImpactor:
         self.contacts = len(touching)
         self.force = self._reaction[touching].sum(axis=0) + self.mass * self.gravity
 
+    def add_node_forces(self, node_pos: np.ndarray, nodes: np.ndarray, stiffness: float, force: np.ndarray) -> int:
+        """Penalty contact with the FE surface `nodes` at positions `node_pos` (call after `add_forces`): adds
+        to the nodal `force` and to `self.force`; returns the number of nodes in contact."""
+        reaction = np.zeros(3)
+        n = impactor_node_forces(self.position, self.radius, float(stiffness), node_pos, nodes, force, reaction)
+        self.force = self.force + reaction
+        self.node_contacts = int(n)
+        return int(n)
+
     def advance(self, dt: float) -> None:
         """Leapfrog step of the impactor with the force of the last `add_forces`."""
         self.velocity = self.velocity + dt * self.force / self.mass
@@ -158,3 +168,32 @@ class RigidSphereImpactor:
             k = 2.0 * c.effective_modulus * np.sqrt(r_eff * 0.1 * r)
         m_eff = particle_mass * self.mass / (particle_mass + self.mass)
         return float(2.0 * np.sqrt(m_eff / k).min())
+
+
+@njit(cache=True)
+def impactor_node_forces(X, R, k, node_x, nodes, force, reaction):
+    """Frictionless penalty contact of the impactor with FE surface nodes: a node inside the sphere (depth
+    delta = R - |x - X| > 0) is pushed out radially by k delta. Adds to `force` (n_nodes, 3); returns the number
+    of nodes in contact and writes the total force on the impactor into `reaction` (3,)."""
+    reaction[0] = 0.0
+    reaction[1] = 0.0
+    reaction[2] = 0.0
+    count = 0
+    for q in range(nodes.shape[0]):
+        i = nodes[q]
+        d0 = node_x[i, 0] - X[0]
+        d1 = node_x[i, 1] - X[1]
+        d2 = node_x[i, 2] - X[2]
+        dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        delta = R - dist
+        if delta <= 0.0 or dist == 0.0:
+            continue
+        f = k * delta / dist
+        force[i, 0] += f * d0
+        force[i, 1] += f * d1
+        force[i, 2] += f * d2
+        reaction[0] -= f * d0
+        reaction[1] -= f * d1
+        reaction[2] -= f * d2
+        count += 1
+    return count

@@ -14,7 +14,7 @@ it, a packing and the overlap width in FE element layers n. With
 - the spheres are those of the packing with d(X_j) <= w (the DE region and the overlap; spheres beyond the
   overlap are dropped);
 - DE weights: particle mass and inertia by max(1 - alpha(X_j), floor), links by max(1 - alpha(mid-point),
-  floor);
+  floor), capped by the weights of their two spheres (`Bridging.link_weight` says why);
 - coupled spheres: every sphere whose centre lies in a kept element (found by `locate_points`, which takes
   points on faces and edges and inverts distorted elements by Newton iteration).
 
@@ -100,10 +100,22 @@ class Bridging:
             out[inside] = np.einsum("pa,pa->p", N, self.node_alpha[self.fe_mesh.elem_nodes[elem[inside]]])
         return out
 
-    def link_weight(self, link_pairs: np.ndarray) -> np.ndarray:
-        """max(1 - alpha(mid-point), floor) of each link (pairs of kept spheres)."""
+    def link_weight(self, link_pairs: np.ndarray, capped: bool = False) -> np.ndarray:
+        """max(1 - alpha(mid-point), floor) of each link (pairs of kept spheres).
+
+        capped : also at most the weight of either sphere. Near the FE edge of the overlap a sphere's weight
+            1 - alpha(X_j) can be far below its links' mid-point weights (alpha changes by l/w along a link of
+            length l in an overlap of width w): the weighted link stiffness over the weighted mass, and with it
+            the DE critical step, would then be set by the weight ratio (3.3 x smaller on the slab of
+            ``femdem study slab``). The cap keeps every sphere's weighted k/m at most its unweighted value, so
+            the coupling does not lower the DE time step; it removes at most l/(2w) of the (already small)
+            DE stiffness where alpha > 1 - l/w. `build_parts` uses it."""
         mid = 0.5 * (self.particle_x[link_pairs[:, 0]] + self.particle_x[link_pairs[:, 1]])
-        return np.maximum(1.0 - self.alpha_at(mid), self.floor)
+        w = np.maximum(1.0 - self.alpha_at(mid), self.floor)
+        if capped:
+            pw = self.particle_weight
+            w = np.minimum(w, np.minimum(pw[link_pairs[:, 0]], pw[link_pairs[:, 1]]))
+        return w
 
 
 def _element_volumes(mesh: Mesh) -> np.ndarray:

@@ -84,7 +84,7 @@ def build_parts(bridging: Bridging, material, params, *, density: float, **fe_kw
                           particle_weight=bridging.particle_weight)
     from dataclasses import replace
 
-    dem = replace(dem, link_weight=bridging.link_weight(dem.link_pairs))
+    dem = replace(dem, link_weight=bridging.link_weight(dem.link_pairs, capped=True))
     return fe, dem
 
 
@@ -156,6 +156,9 @@ class CoupledSolver:
         self._energy = {}
         self.multiplier_seconds = 0.0
         self.timing = False
+        #: ``extra_forces(solver, f_u)``, called after the forces at t are computed (step 1): may add to the FE
+        #: nodal forces `f_u` (n_nodes, 3) and to ``solver.dem.force`` / ``.torque`` (an impactor, gravity)
+        self.extra_forces = None
 
     # --- the step ------------------------------------------------------------------------------------
     def step(self, record: bool = False):
@@ -165,6 +168,8 @@ class CoupledSolver:
         # (1) forces at t
         f_u = fex.total_force(fe, s, self.fe_work)
         self.dem.compute_forces()
+        if self.extra_forces is not None:
+            self.extra_forces(self, f_u)
         if record:
             self._elastic = (self._fe_strain_energy(), self.dem.elastic_energy())
             v_all0, w_all0 = ds.particle_v.copy(), ds.particle_omega.copy()

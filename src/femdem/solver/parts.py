@@ -40,17 +40,21 @@ class HeldSet:
 
 class EnergyWatch:
     """Runaway check on one region's energy: E may grow by at most `growth` between two history rows above the
-    largest value so far; the first `warmup` rows are not checked (a load ramp grows like a power of t, which
-    over the first rows can exceed any fixed ratio; an unstable step grows exponentially and is caught later)."""
+    largest value so far (or above `floor`, the energy the run puts in, e.g. the impactor's kinetic energy, when
+    that is larger: a region at rest before an impact grows by any ratio when the impact reaches it); the first
+    `warmup` rows are not checked (a load ramp grows like a power of t, which over the first rows can exceed any
+    fixed ratio; an unstable step grows exponentially and is caught later)."""
 
     def __init__(self, growth: float, warmup: int = 5):
         self.growth, self.warmup = float(growth), int(warmup)
         self.rows = 0
         self.largest = 0.0
+        self.floor = 0.0
 
     def exceeded(self, energy: float) -> bool:
         self.rows += 1
-        bad = self.rows > self.warmup and self.largest > 0.0 and energy > self.growth * self.largest
+        ref = max(self.largest, self.floor)
+        bad = self.rows > self.warmup and ref > 0.0 and energy > self.growth * ref
         self.largest = max(self.largest, energy)
         return bad
 
@@ -83,6 +87,9 @@ class DEMPart:
         self._want = {"particles": particles, "links": links}
         self._energy = (0.0, 0.0)
         self._reaction = {}
+        self.impactor = None          # an ImpactorDriver (femdem.solver.extras), set by the builder
+        self.monitors = None          # Monitors of the DE region
+        self.particle_alpha = None    # alpha at the sphere centres (coupled models)
         for s in supports:
             for c in s.fixed:
                 solver.fixed[s.ids, c] = True
@@ -109,20 +116,29 @@ class DEMPart:
         sv = self.solver
         self._drive()
         sv.compute_forces()
+        if self.impactor is not None:
+            self.impactor.add_sphere_forces(sv)
         if record:
             v_old = sv.state.particle_v.copy()
             elastic = sv.elastic_energy()
         sv.advance()
+        if self.impactor is not None:
+            self.impactor.advance(sv.dt)
         sv.update_contacts()
         if record:
             self._energy = (sv.kinetic_energy(), elastic)
-            m = sv.model.particle_mass
-            self._reaction = {}
-            for s in self.supports:
-                for c in s.components:
-                    ids = s.ids
-                    r = m[ids] * (sv.state.particle_v[ids, c] - v_old[ids, c]) / sv.dt - sv.force[ids, c]
-                    self._reaction[(s.name, c)] = float(r.sum())
+            self.support_reactions(v_old)
+
+    def support_reactions(self, v_old) -> None:
+        """m dv/dt - F of every support over its held spheres (call after the step, `v_old` from before)."""
+        sv = self.solver
+        m = sv.model.particle_mass
+        self._reaction = {}
+        for s in self.supports:
+            for c in s.components:
+                ids = s.ids
+                r = m[ids] * (sv.state.particle_v[ids, c] - v_old[ids, c]) / sv.dt - sv.force[ids, c]
+                self._reaction[(s.name, c)] = float(r.sum())
 
     def history(self) -> dict:
         sv, st = self.solver, self.solver.state
@@ -138,6 +154,10 @@ class DEMPart:
                 axis = "xyz"[c_]
                 row[f"{s.name}_dem_force_{axis}"] = self._reaction.get((s.name, c_), 0.0)
                 row[f"{s.name}_dem_disp_{axis}"] = float(np.mean(st.particle_x[s.ids, c_] - x0[s.ids, c_]))
+        if self.monitors is not None:
+            row.update(self.monitors.history(dem_state=st, dem_x0=x0))
+        if self.impactor is not None:
+            row.update(self.impactor.history())
         return row
 
     def columns(self) -> list[str]:
@@ -169,7 +189,7 @@ class DEMPart:
             series.add(st.time, st.particle_x, point_data={
                 "radius": m.particle_radius, "velocity": st.particle_v, "displacement": st.particle_x - m.particle_x0,
                 "rotation": st.particle_theta, "damage": sv.particle_damage(),
-                "alpha": np.zeros(m.n_particles)})   # the DE side of a bridging domain has alpha = 0
+                "alpha": self.particle_alpha if self.particle_alpha is not None else np.zeros(m.n_particles)})
             series.close()
         if self._want["links"]:
             series = self._get_series(folder, "links")
@@ -208,6 +228,8 @@ class DEMPart:
         out["dem/model/volume"] = np.asarray(self.volume)
         out["dem/dt"] = np.asarray(sv.dt)
         out.update(self.watch.arrays("dem/"))
+        if self.impactor is not None:
+            out.update(self.impactor.state_arrays())
         return out
 
     def restore(self, arrays: dict) -> None:
@@ -227,14 +249,19 @@ class DEMPart:
         sv.contacts = ContactSet(**{k: (np.ascontiguousarray(v) if isinstance(v, np.ndarray) else float(v))
                                     for k, v in fields.items()})
         self.watch.restore(arrays, "dem/")
+        if self.impactor is not None:
+            self.impactor.restore(arrays)
 
     def summary(self) -> dict:
         sv, m, st = self.solver, self.solver.model, self.solver.state
         broken = int(np.count_nonzero(st.link_state))
-        return {"n_particles": m.n_particles, "n_links": m.n_links, "mean_coordination": m.coordination,
-                "dt_critical": sv.dt_critical, "broken_links": broken, "broken_fraction": broken / max(m.n_links, 1),
-                "max_displacement": float(np.max(np.linalg.norm(st.particle_x - m.particle_x0, axis=1))),
-                "kinetic_energy": sv.kinetic_energy(), "contacts": sv.contacts.n}
+        out = {"n_particles": m.n_particles, "n_links": m.n_links, "mean_coordination": m.coordination,
+               "dt_critical": sv.dt_critical, "broken_links": broken, "broken_fraction": broken / max(m.n_links, 1),
+               "max_displacement": float(np.max(np.linalg.norm(st.particle_x - m.particle_x0, axis=1))),
+               "kinetic_energy": sv.kinetic_energy(), "contacts": sv.contacts.n}
+        if self.impactor is not None:
+            out["impactor"] = self.impactor.summary()
+        return out
 
     def describe(self) -> str:
         m = self.solver.model
@@ -264,6 +291,7 @@ class FEPart:
         self._energy = (0.0, 0.0)
         self._reaction = {}
         self._f_int = np.zeros_like(state.node_u)
+        self.monitors = None          # Monitors of the FE region
 
     @property
     def time(self) -> float:
@@ -302,6 +330,8 @@ class FEPart:
                 axis = "xyz"[c]
                 row[f"{s.name}_fem_force_{axis}"] = self._reaction.get((s.name, c), 0.0)
                 row[f"{s.name}_fem_disp_{axis}"] = float(np.mean(self.state.node_u[s.ids, c]))
+        if self.monitors is not None:
+            row.update(self.monitors.history(fe_state=self.state))
         return row
 
     def columns(self) -> list[str]:

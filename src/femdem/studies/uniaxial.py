@@ -36,6 +36,9 @@ DEFAULT_PARAMS = HentzParams(young_de=29237792504.471684, stiffness_ratio=0.1887
                              friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
                              softening=5.0, gamma=1.5, rolling_stiffness=0.2)
 DEFAULT_DENSITY = 2400.0
+#: the macroscopic targets of that calibration [Pa]
+TARGET_YOUNG, TARGET_POISSON = 34e9, 0.2
+TARGET_TENSILE_STRENGTH, TARGET_COMPRESSIVE_STRENGTH = 3.2e6, 38e6
 
 FULL = {"size": (0.05, 0.05, 0.10), "radius": 2.1e-3, "spread": 0.3, "seed": 1}
 QUICK = {"size": (0.03, 0.03, 0.06), "radius": 2.0e-3, "spread": 0.3, "seed": 1}

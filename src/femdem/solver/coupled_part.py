@@ -1,0 +1,200 @@
+"""The coupled FE/DE model as one part of the run loop (`femdem.solver.parts` explains the interface).
+
+`CoupledPart` steps a `femdem.coupling.CoupledSolver` and reuses a `DEMPart` (the spheres: supports, history,
+checks, frames, checkpoint) and an `FEPart` (the mesh: the same) on the solver's own state, so a coupled run
+writes the same columns and files as the two regions would alone, plus the coupling's: the multiplier work on
+each side, the total momentum, the constraint residual, and the largest principal stress of the FE elements
+against the concrete tensile strength (a warning when it is passed: the DE core was too small).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem.solver.parts import DEMPart, FEPart
+
+
+def principal_stress_max(voigt: np.ndarray) -> np.ndarray:
+    """Largest principal stress of each element from Voigt (xx, yy, zz, yz, xz, xy) stresses (n, 6) [Pa]."""
+    s = np.empty((len(voigt), 3, 3))
+    s[:, 0, 0], s[:, 1, 1], s[:, 2, 2] = voigt[:, 0], voigt[:, 1], voigt[:, 2]
+    s[:, 1, 2] = s[:, 2, 1] = voigt[:, 3]
+    s[:, 0, 2] = s[:, 2, 0] = voigt[:, 4]
+    s[:, 0, 1] = s[:, 1, 0] = voigt[:, 5]
+    return np.linalg.eigvalsh(s)[:, -1]
+
+
+class CoupledPart:
+    """The bridging-domain model (see module docstring)."""
+
+    name = "coupled"
+    label = "coupled model"
+
+    def __init__(self, solver, dem_part: DEMPart, fe_part: FEPart, *, impactor=None, monitors=None,
+                 gravity=(0.0, 0.0, 0.0), tensile_strength: float | None = None, packing=None):
+        self.solver = solver
+        self.dem_part, self.fe_part = dem_part, fe_part
+        self.impactor, self.monitors = impactor, monitors
+        self.packing = packing                       # (x, r, volume) of the input packing (for restarts)
+        self.tensile_strength = tensile_strength
+        self.warnings: list[str] = []
+        self.stress_ratio_max = 0.0
+        self._stress_where = None
+        g = np.asarray(gravity, float)
+        fe, dem = solver.model.fe, solver.model.dem
+        self._fe_gravity = fe.node_mass[:, None] * g[None, :] if np.any(g) else None
+        if np.any(g):
+            solver.dem.external_force[:] = dem.particle_mass[:, None] * g[None, :]
+        solver.extra_forces = self._extra_forces if (impactor is not None or np.any(g)) else None
+        self._fe_elem_centroids = None
+
+    # --- the step ------------------------------------------------------------------------------------
+    def _extra_forces(self, sol, f_u) -> None:
+        if self._fe_gravity is not None:
+            f_u += self._fe_gravity
+        if self.impactor is not None:
+            self.impactor.add_sphere_forces(sol.dem)
+            self.impactor.add_node_forces(sol.model.fe, sol.fe_state, f_u)
+
+    @property
+    def dt_critical(self) -> float:
+        m = self.solver.model
+        return min(m.dt_fe, m.dt_de)
+
+    @property
+    def time(self) -> float:
+        return self.solver.fe_state.time
+
+    def step(self, record: bool) -> None:
+        sol = self.solver
+        self.dem_part._drive()
+        if record:
+            v_de, v_fe = sol.dem.state.particle_v.copy(), sol.fe_state.node_v.copy()
+        sol.step(record=record)
+        if self.impactor is not None:
+            self.impactor.advance(sol.dt)
+        if record:
+            e = sol.energy()
+            self.dem_part._energy = (e["de_kinetic"], e["de_elastic"])
+            self.fe_part._energy = (e["fe_kinetic"], e["fe_elastic"])
+            self.dem_part.support_reactions(v_de)
+            self._fe_reactions(v_fe)
+            self._check_stress()
+
+    def _fe_reactions(self, v_old) -> None:
+        fp, st = self.fe_part, self.solver.fe_state
+        m, f = fp.model.node_mass, self.solver.fe_work.force
+        fp._reaction = {}
+        for s in fp.supports:
+            for c in s.components:
+                r = m[s.ids] * (st.node_v[s.ids, c] - v_old[s.ids, c]) / self.solver.dt - f[s.ids, c]
+                fp._reaction[(s.name, c)] = float(r.sum())
+
+    def _check_stress(self) -> None:
+        if self.tensile_strength is None:
+            return
+        from femdem.fem import elem_stress_voigt
+
+        fe = self.fe_part.model
+        s1 = principal_stress_max(elem_stress_voigt(fe, self.solver.fe_state.node_u))
+        e = int(np.argmax(s1))
+        ratio = float(s1[e]) / self.tensile_strength
+        if ratio > self.stress_ratio_max:
+            self.stress_ratio_max = ratio
+            self._stress_where = (e, float(self.time))
+        if ratio > 1.0 and not self.warnings:
+            c = fe.node_x[fe.elem_nodes[e]].mean(axis=0)
+            self.warnings.append(
+                f"warning: FE element {e} at ({', '.join(f'{v:.4g}' for v in c)}) m reaches a principal stress of "
+                f"{s1[e] / 1e6:.3g} MPa at t = {self.time:.4g} s, above the concrete tensile strength "
+                f"{self.tensile_strength / 1e6:.3g} MPa: the FE zone would crack; enlarge the DE core "
+                "(coupling.region or coupling.core_factor)")
+
+    # --- history and checks --------------------------------------------------------------------------
+    def history(self) -> dict:
+        sol = self.solver
+        row = self.dem_part.history()
+        row.update(self.fe_part.history())
+        e = sol.energy()
+        row.update({"multiplier_work": e["multiplier_work"], "momentum_x": e["momentum_x"],
+                    "momentum_y": e["momentum_y"], "momentum_z": e["momentum_z"],
+                    "fe_stress_ratio_max": self.stress_ratio_max})
+        if self.monitors is not None:
+            row.update(self.monitors.history(dem_state=sol.dem.state, dem_x0=sol.model.dem.particle_x0,
+                                             fe_state=sol.fe_state))
+        if self.impactor is not None:
+            row.update(self.impactor.history())
+        return row
+
+    def columns(self) -> list[str]:
+        return list(self.history().keys())
+
+    def check(self, step: int, watch: bool = True) -> None:
+        self.dem_part.check(step, watch)
+        self.fe_part.check(step, watch)
+
+    # --- output --------------------------------------------------------------------------------------
+    def write_frame(self, folder) -> None:
+        self.dem_part.write_frame(folder)
+        self.fe_part.write_frame(folder)
+
+    def series_names(self) -> list[str]:
+        return self.dem_part.series_names() + self.fe_part.series_names()
+
+    def frame_counts(self) -> dict:
+        return {**self.dem_part.frame_counts(), **self.fe_part.frame_counts()}
+
+    def initial_energies(self) -> None:
+        self.dem_part.initial_energies()
+        self.fe_part.initial_energies()
+
+    def adopt_series(self, name, series) -> None:
+        (self.fe_part if name == "fe" else self.dem_part).adopt_series(name, series)
+
+    # --- checkpoint ----------------------------------------------------------------------------------
+    def state_arrays(self) -> dict:
+        sol = self.solver
+        out = self.dem_part.state_arrays()
+        out.update(self.fe_part.state_arrays())
+        x, r, vol = self.packing
+        out.update({"coupled/input_x": x, "coupled/input_r": r, "coupled/input_volume": np.asarray(vol),
+                    "coupled/work": np.array([sol.work_de, sol.work_fe]), "coupled/lambda": sol.lam,
+                    "coupled/stress_ratio_max": np.asarray(self.stress_ratio_max)})
+        if self.impactor is not None:
+            out.update(self.impactor.state_arrays())
+        return out
+
+    def restore(self, arrays: dict) -> None:
+        sol = self.solver
+        self.dem_part.restore(arrays)
+        self.fe_part.restore(arrays)
+        # the FEPart replaced the arrays of the shared state object in place of the solver's: re-share them
+        sol.fe_state = self.fe_part.state
+        sol.work_de, sol.work_fe = (float(w) for w in arrays["coupled/work"])
+        sol.lam = arrays["coupled/lambda"].copy()
+        self.stress_ratio_max = float(arrays["coupled/stress_ratio_max"])
+        if self.impactor is not None:
+            self.impactor.restore(arrays)
+
+    def summary(self) -> dict:
+        m, sol = self.solver.model, self.solver
+        br = m.bridging
+        gd, gw = sol.constraint_residual()
+        out = {"dem": self.dem_part.summary(), "fem": self.fe_part.summary(),
+               "coupling": {"multiplier": m.multiplier.name if hasattr(m.multiplier, "name") else None,
+                            "layers": br.n_layers, "overlap_width": br.width, "elem_size": br.elem_size,
+                            "de_layers": br.de_layers, "coupled_spheres": m.n_coupled, "rotations": m.rotations,
+                            "dt_fe": m.dt_fe, "dt_de": m.dt_de, "multiplier_work": sol.work_de + sol.work_fe,
+                            "constraint_residual_translation": gd, "constraint_residual_rotation": gw,
+                            "fe_stress_ratio_max": self.stress_ratio_max}}
+        if self.impactor is not None:
+            out["impactor"] = self.impactor.summary()
+        if self.warnings:
+            out["warnings"] = list(self.warnings)
+        return out
+
+    def describe(self) -> str:
+        m = self.solver.model
+        br = m.bridging
+        return (f"coupled: {self.dem_part.describe()}; {self.fe_part.describe()}; overlap {br.n_layers} layers "
+                f"({br.width:.4g} m, {br.de_layers:.2f} DE layers), {m.n_coupled} tied spheres")
