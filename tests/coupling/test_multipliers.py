@@ -6,10 +6,9 @@ import warnings
 
 import numpy as np
 import pytest
-
-from femdem.coupling import CoupledSolver, couple
 import scipy.sparse as sp
 
+from femdem.coupling import CoupledSolver, couple
 from femdem.coupling.kernels import constraint_residual, correct_fe_structured, residual_structured
 from femdem.coupling.multipliers import ConstraintSystem
 from femdem.coupling.multipliers.cholesky import Cholesky, chol_solve, node_ordering
@@ -19,7 +18,7 @@ from femdem.errors import InputError
 
 @pytest.mark.parametrize("rotations", [True, False])
 def test_exact_meets_the_constraints_every_step(compatible, block, rotations):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     model = couple(fe, dem, br, multiplier="exact", rotations=rotations)
     sol = CoupledSolver(model)
     compatible(sol, model, seed=3)
@@ -36,7 +35,7 @@ def test_exact_meets_the_constraints_every_step(compatible, block, rotations):
 
 
 def test_woodbury_equals_the_direct_factorisation(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     model = couple(fe, dem, br, multiplier="exact")
     system = ConstraintSystem(model.G, model.fe_inv_mass, model.de_inv_mass, model.dt, 1.0,
                               n_translation=3 * model.n_coupled)
@@ -50,7 +49,7 @@ def test_woodbury_equals_the_direct_factorisation(compatible, block):
 
 def test_structured_woodbury_equals_the_direct_factorisation(compatible, block):
     """The solver's path: G applied per sphere (its element's N, grad N), one Numba call per solve."""
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     model = couple(fe, dem, br, multiplier="exact")
     assert model.multiplier._ops is not None
     system = ConstraintSystem(model.G, model.fe_inv_mass, model.de_inv_mass, model.dt, 1.0,
@@ -107,7 +106,7 @@ def test_cholesky_rejects_an_indefinite_matrix():
 def test_fused_kernels_equal_the_csr_operators(compatible, block):
     """residual_structured = [d - x0 - K u; theta - H u]; correct_fe_structured = G^T lambda and
     u += dt^2 M^-1 G^T lambda, also on a second call (it zeroes only the nodes it visits)."""
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     model = couple(fe, dem, br, multiplier="exact")
     sol = CoupledSolver(model)
     compatible(sol, model, seed=7)
@@ -135,7 +134,7 @@ def test_fused_kernels_equal_the_csr_operators(compatible, block):
 
 
 def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     runs = []
     for name in ("relaxed_diagonal", "penalty"):
         model = couple(fe, dem, br, multiplier=name)
@@ -150,7 +149,7 @@ def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):
 
 
 def test_penalty_coefficients(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     per = couple(fe, dem, br, multiplier="penalty").multiplier.kappa
     const = couple(fe, dem, br, multiplier="penalty_min").multiplier.kappa
     nt = 3 * br.n_coupled
@@ -160,14 +159,14 @@ def test_penalty_coefficients(compatible, block):
 
 
 def test_block_lumped_diagonals_are_positive_here(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     with warnings.catch_warnings():
         warnings.simplefilter("error")          # no fallback warning on this case
         couple(fe, dem, br, multiplier="diagonal")
 
 
 def test_relaxation_defaults_to_de_layers(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     model = couple(fe, dem, br, multiplier="relaxed")
     assert model.relaxation == pytest.approx(br.de_layers)
     lam_e = couple(fe, dem, br, multiplier="exact").multiplier
@@ -176,6 +175,6 @@ def test_relaxation_defaults_to_de_layers(compatible, block):
 
 
 def test_unknown_multiplier(compatible, block):
-    br, fe, dem, mat = block
+    br, fe, dem, _ = block
     with pytest.raises(InputError, match="coupling.multiplier = 'lagrange'"):
         couple(fe, dem, br, multiplier="lagrange")

@@ -4,7 +4,7 @@ A box of hex8 elements (x-long bar, about --elements elements), linear elastic c
 left end clamped, a random initial displacement; the timed loop is `femdem.fem.explicit.step` (internal force,
 central-difference update, BCs). Each kernel is timed in `--repeats` batches of `--steps` steps after a
 warm-up that includes the Numba compilation; the minimum over batches is reported (the least disturbed by
-other load on the machine) together with the median. ``--distort`` moves the interior nodes randomly so that
+other load on the machine) together with the median, and the time per step of the best batch. ``--distort`` moves the interior nodes randomly so that
 no two elements share a shape (the general unstructured case).
 """
 
@@ -68,6 +68,7 @@ def time_kernel(mesh, kernel, steps: int, repeats: int) -> dict:
     state_bytes = state.node_u.nbytes + state.node_v.nbytes
     return {
         "kernel": model.kernel.value,
+        "seconds_per_step": float(min(batches) / steps),
         "ns_per_element_step": float(per.min()),
         "ns_per_element_step_median": float(np.median(per)),
         "bytes_per_element": (model.nbytes() + work.nbytes() + state_bytes) / n,
@@ -98,4 +99,5 @@ def run(args) -> dict:
     best = min(kernels, key=lambda k: out[f"{k.value}_ns_per_element_step"])
     out["fastest"] = best.value
     out["ns_per_element_step"] = out[f"{best.value}_ns_per_element_step"]
+    out["seconds_per_step"] = out[f"{best.value}_seconds_per_step"]
     return out

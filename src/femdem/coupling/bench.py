@@ -2,7 +2,8 @@
 
 Prints one JSON line per multiplier variant: spheres, coupled spheres, FE nodes, overlap nodes and entries of
 the Cholesky factor of ``exact``, seconds per coupled step, seconds per multiplier step (residual, solve,
-corrections: steps (3)-(5) of `femdem.coupling.solver`) and their ratio ``multiplier_share``; set-up (model
+corrections: steps (3)-(5) of `femdem.coupling.solver`) and their ratio ``multiplier_share``, from the fastest
+of ``--batches`` batches (the machine is shared: see `measure`); set-up (model
 build and factorisation) is timed apart. The cases are the reflection study's bar at its full size with a
 6-layer overlap (the widest overlap it runs is 9) and the patch block; ``--block N C`` instead runs a bigger
 cube-in-cube block (N^3 hex8 of ``--elem-size``, the central C^3 elements DE-only, one overlap layer, spheres of
@@ -16,18 +17,31 @@ import json
 import time
 
 
-def measure(model, steps: int, setup_seconds: float = float("nan")) -> dict:
+def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int = 5) -> dict:
+    """Time `steps` coupled steps in `batches` batches after 20 warm-up steps. ``step_seconds`` and
+    ``multiplier_seconds`` are per step in the fastest batch (the least disturbed by other load on the machine),
+    ``multiplier_share`` their ratio; ``multiplier_share_median`` is the median of the batches' shares and
+    ``step_seconds_mean`` the plain mean over all steps."""
+    import numpy as np
+
     from femdem.coupling import CoupledSolver
 
     sol = CoupledSolver(model)
     sol.dem.state.particle_v[:] = 1e-3          # any motion; the cost does not depend on it
     for _ in range(20):                         # warm-up (compilation, caches)
         sol.step()
-    sol.timing, sol.multiplier_seconds = True, 0.0
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        sol.step()
-    total = time.perf_counter() - t0
+    sol.timing = True
+    per_batch = max(1, steps // batches)
+    totals, mults = [], []
+    for _ in range(batches):
+        sol.multiplier_seconds = 0.0
+        t0 = time.perf_counter()
+        for _ in range(per_batch):
+            sol.step()
+        totals.append((time.perf_counter() - t0) / per_batch)
+        mults.append(sol.multiplier_seconds / per_batch)
+    totals, mults = np.array(totals), np.array(mults)
+    best = int(np.argmin(totals))
     m = model.multiplier
     inner = getattr(m, "inner", m)
     factor = getattr(inner, "factor", None)
@@ -36,9 +50,11 @@ def measure(model, steps: int, setup_seconds: float = float("nan")) -> dict:
             "fe_elements": int(model.fe.n_elems),
             "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
             "factor_entries": None if factor is None else factor.nnz,
-            "setup_seconds": setup_seconds, "steps": steps,
-            "step_seconds": total / steps, "multiplier_seconds": sol.multiplier_seconds / steps,
-            "multiplier_share": sol.multiplier_seconds / total}
+            "setup_seconds": setup_seconds, "steps": per_batch * batches, "batches": batches,
+            "step_seconds": float(totals[best]), "multiplier_seconds": float(mults[best]),
+            "multiplier_share": float(mults[best] / totals[best]),
+            "multiplier_share_median": float(np.median(mults / totals)),
+            "step_seconds_mean": float(totals.mean())}
 
 
 def cube_block(n_elem: int, core: int, elem_size: float, radius: float, seed: int = 1):
@@ -69,6 +85,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--layers", type=int, default=6)
+    p.add_argument("--batches", type=int, default=5, help="timed batches; the fastest is reported")
     p.add_argument("--block", type=int, nargs=2, metavar=("N", "C"), default=None,
                    help="run the N^3 block with a C^3 DE core instead of the bar and the patch block")
     p.add_argument("--elem-size", type=float, default=5e-3)
@@ -79,20 +96,23 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         br, fe, dem = cube_block(args.block[0], args.block[1], args.elem_size, args.radius)
         build = time.perf_counter() - t0
-        case = f"block {args.block[0]}^3 hex8 of {args.elem_size * 1e3:g} mm, {args.block[1]}^3 core, R {args.radius * 1e3:g} mm"
+        n, c = args.block
+        case = f"block {n}^3 hex8 of {args.elem_size * 1e3:g} mm, {c}^3 core, R {args.radius * 1e3:g} mm"
         print(json.dumps({"case": case, "build_seconds": build}))
         for name in args.variants.split(","):
             t0 = time.perf_counter()
             model = couple(fe, dem, br, multiplier=name)
-            print(json.dumps(dict(case=case, **measure(model, args.steps, time.perf_counter() - t0))), flush=True)
+            r = measure(model, args.steps, time.perf_counter() - t0, args.batches)
+            print(json.dumps(dict(case=case, **r)), flush=True)
         return 0
     bar = Bar(dict(FULL, layer_list=[0, 3, 6, 9]))
     for name in ("exact", "diagonal", "relaxed", "relaxed_diagonal"):
-        print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **measure(bar.coupled(args.layers, name),
-                                                                                         args.steps))))
+        r = measure(bar.coupled(args.layers, name), args.steps, batches=args.batches)
+        print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **r)), flush=True)
     br, fe, dem, _ = build_block(dict(QUICK))
     for name in ("exact", "diagonal"):
-        print(json.dumps(dict(case="patch block", **measure(couple(fe, dem, br, multiplier=name), args.steps))))
+        r = measure(couple(fe, dem, br, multiplier=name), args.steps, batches=args.batches)
+        print(json.dumps(dict(case="patch block", **r)), flush=True)
     return 0
 
 

@@ -24,7 +24,6 @@ name                      multipliers
 from __future__ import annotations
 
 import abc
-
 from dataclasses import dataclass
 
 import numpy as np

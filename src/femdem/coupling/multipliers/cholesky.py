@@ -34,7 +34,7 @@ def node_ordering(pattern: sp.spmatrix) -> np.ndarray:
     P.data[:] = -1.0
     n = P.shape[0]
     P = (P + sp.diags(np.full(n, float(n + 1)))).tocsc()
-    lu = splu(P, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options=dict(SymmetricMode=True))
+    lu = splu(P, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0, options={"SymmetricMode": True})
     return np.argsort(lu.perm_c).astype(np.int64)     # perm_c[old] = new position
 
 
