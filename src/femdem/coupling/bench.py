@@ -3,11 +3,11 @@
 Prints one JSON line per multiplier variant: spheres, coupled spheres, FE nodes, overlap nodes and entries of
 the Cholesky factor of ``exact``, seconds per coupled step, seconds per multiplier step (residual, solve,
 corrections: steps (3)-(5) of `femdem.coupling.solver`) and their ratio ``multiplier_share``, from the fastest
-of ``--batches`` batches (the machine is shared: see `measure`); set-up (model
+of ``--batches`` batches, by thread CPU time unless ``--clock wall`` (the machine is shared: see `measure`); set-up (model
 build and factorisation) is timed apart. The cases are the reflection study's bar at its full size with a
 6-layer overlap (the widest overlap it runs is 9) and the patch block; ``--block N C`` instead runs a bigger
 cube-in-cube block (N^3 hex8 of ``--elem-size``, the central C^3 elements DE-only, one overlap layer, spheres of
-``--radius``), thousands of coupled spheres as in the slab impact.
+``--radius``), and ``--slab`` the coupled model of the slab impact (`slab`), thousands of coupled spheres.
 """
 
 from __future__ import annotations
@@ -17,29 +17,54 @@ import json
 import time
 
 
-def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int = 5) -> dict:
-    """Time `steps` coupled steps in `batches` batches after 20 warm-up steps. ``step_seconds`` and
-    ``multiplier_seconds`` are per step in the fastest batch (the least disturbed by other load on the machine),
-    ``multiplier_share`` their ratio; ``multiplier_share_median`` is the median of the batches' shares and
-    ``step_seconds_mean`` the plain mean over all steps."""
+def _clock_overhead(clock) -> float:
+    """What one reading of `clock` adds to an interval (median of back-to-back pairs) [s]."""
     import numpy as np
 
+    pairs = []
+    for _ in range(2000):
+        t0 = clock()
+        pairs.append(clock() - t0)
+    return float(np.median(pairs))
+
+
+def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int = 5, clock: str = "cpu") -> dict:
+    """Time `steps` coupled steps in `batches` batches after 20 warm-up steps.
+
+    ``clock="cpu"`` times by this thread's CPU time (`time.thread_time`, also for the solver's own timing of
+    steps (3)-(5), less the clock's own cost per reading): on the shared 2-core machine the wall clock counts
+    the time other jobs hold the core, CPU time does not (it still pays for their cache pollution).
+    ``clock="wall"``: `time.perf_counter`. ``step_seconds`` and ``multiplier_seconds`` are per step in the
+    fastest batch, ``multiplier_share`` their ratio; ``multiplier_share_median`` is the median of the batches'
+    shares and ``step_seconds_mean`` the mean over all batches."""
+    import types
+
+    import numpy as np
+
+    import femdem.coupling.solver as solver_module
     from femdem.coupling import CoupledSolver
 
+    tick = {"cpu": time.thread_time, "wall": time.perf_counter}[clock]
     sol = CoupledSolver(model)
     sol.dem.state.particle_v[:] = 1e-3          # any motion; the cost does not depend on it
     for _ in range(20):                         # warm-up (compilation, caches)
         sol.step()
+    overhead = _clock_overhead(tick)
     sol.timing = True
     per_batch = max(1, steps // batches)
     totals, mults = [], []
-    for _ in range(batches):
-        sol.multiplier_seconds = 0.0
-        t0 = time.perf_counter()
-        for _ in range(per_batch):
-            sol.step()
-        totals.append((time.perf_counter() - t0) / per_batch)
-        mults.append(sol.multiplier_seconds / per_batch)
+    saved = solver_module.time
+    solver_module.time = types.SimpleNamespace(perf_counter=tick)   # the solver's timer reads our clock
+    try:
+        for _ in range(batches):
+            sol.multiplier_seconds = 0.0
+            t0 = tick()
+            for _ in range(per_batch):
+                sol.step()
+            totals.append((tick() - t0) / per_batch)
+            mults.append(max(0.0, sol.multiplier_seconds / per_batch - overhead))
+    finally:
+        solver_module.time = saved
     totals, mults = np.array(totals), np.array(mults)
     best = int(np.argmin(totals))
     m = model.multiplier
@@ -50,11 +75,32 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
             "fe_elements": int(model.fe.n_elems),
             "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
             "factor_entries": None if factor is None else factor.nnz,
-            "setup_seconds": setup_seconds, "steps": per_batch * batches, "batches": batches,
+            "setup_seconds": setup_seconds, "steps": per_batch * batches, "batches": batches, "clock": clock,
+            "clock_overhead_seconds": overhead,
             "step_seconds": float(totals[best]), "multiplier_seconds": float(mults[best]),
             "multiplier_share": float(mults[best] / totals[best]),
             "multiplier_share_median": float(np.median(mults / totals)),
             "step_seconds_mean": float(totals.mean())}
+
+
+def slab(seed: int = 1):
+    """The flagship slab's coupled model without impactor and supports (the sizes of the slab case being set up:
+    FE 0.8 x 0.6 x 0.08 m in 20 mm hex8, spheres of R = 4 mm (spread 0.25) packed in the central
+    0.32 x 0.32 m through the thickness, the DE core that box less 2 overlap layers): ~17 000 spheres, ~7 400
+    coupled."""
+    from femdem import fem
+    from femdem.coupling import bridging_domain, build_parts
+    from femdem.dem.packing import pack_region
+    from femdem.dem.regions import Box
+    from femdem.studies.patch import elastic_params
+
+    h = 0.02
+    mesh = fem.box_mesh([0.0, 0.0, 0.0], [0.8, 0.6, 0.08], counts=(40, 30, 4))
+    pk = pack_region(Box((0.24, 0.14, 0.0), (0.56, 0.46, 0.08)), 4e-3, 0.25, seed=seed)
+    core = Box((0.24 + 2 * h, 0.14 + 2 * h, 0.0), (0.56 - 2 * h, 0.46 - 2 * h, 0.08))
+    br = bridging_domain(core, mesh, pk.particle_x, pk.particle_radius, 2)
+    fe, dem = build_parts(br, fem.LinearElastic(34e9, 0.2, 2400.0), elastic_params(), density=2400.0 / 0.6)
+    return br, fe, dem
 
 
 def cube_block(n_elem: int, core: int, elem_size: float, radius: float, seed: int = 1):
@@ -86,32 +132,38 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=300)
     p.add_argument("--layers", type=int, default=6)
     p.add_argument("--batches", type=int, default=5, help="timed batches; the fastest is reported")
+    p.add_argument("--clock", choices=["cpu", "wall"], default="cpu", help="thread CPU time (default) or wall time")
     p.add_argument("--block", type=int, nargs=2, metavar=("N", "C"), default=None,
                    help="run the N^3 block with a C^3 DE core instead of the bar and the patch block")
+    p.add_argument("--slab", action="store_true", help="run the slab's coupled model (~7 400 coupled spheres)")
     p.add_argument("--elem-size", type=float, default=5e-3)
     p.add_argument("--radius", type=float, default=1e-3)
     p.add_argument("--variants", default="exact,diagonal,relaxed_diagonal", help="with --block")
     args = p.parse_args(argv)
-    if args.block is not None:
+    if args.block is not None or args.slab:
         t0 = time.perf_counter()
-        br, fe, dem = cube_block(args.block[0], args.block[1], args.elem_size, args.radius)
+        if args.slab:
+            br, fe, dem = slab()
+            case = "slab 0.8 x 0.6 x 0.08 m, 20 mm hex8, R 4 mm, 2 layers"
+        else:
+            n, c = args.block
+            br, fe, dem = cube_block(n, c, args.elem_size, args.radius)
+            case = f"block {n}^3 hex8 of {args.elem_size * 1e3:g} mm, {c}^3 core, R {args.radius * 1e3:g} mm"
         build = time.perf_counter() - t0
-        n, c = args.block
-        case = f"block {n}^3 hex8 of {args.elem_size * 1e3:g} mm, {c}^3 core, R {args.radius * 1e3:g} mm"
         print(json.dumps({"case": case, "build_seconds": build}))
         for name in args.variants.split(","):
             t0 = time.perf_counter()
             model = couple(fe, dem, br, multiplier=name)
-            r = measure(model, args.steps, time.perf_counter() - t0, args.batches)
+            r = measure(model, args.steps, time.perf_counter() - t0, args.batches, args.clock)
             print(json.dumps(dict(case=case, **r)), flush=True)
         return 0
     bar = Bar(dict(FULL, layer_list=[0, 3, 6, 9]))
     for name in ("exact", "diagonal", "relaxed", "relaxed_diagonal"):
-        r = measure(bar.coupled(args.layers, name), args.steps, batches=args.batches)
+        r = measure(bar.coupled(args.layers, name), args.steps, batches=args.batches, clock=args.clock)
         print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **r)), flush=True)
     br, fe, dem, _ = build_block(dict(QUICK))
     for name in ("exact", "diagonal"):
-        r = measure(couple(fe, dem, br, multiplier=name), args.steps, batches=args.batches)
+        r = measure(couple(fe, dem, br, multiplier=name), args.steps, batches=args.batches, clock=args.clock)
         print(json.dumps(dict(case="patch block", **r)), flush=True)
     return 0
 
