@@ -9,7 +9,7 @@ import pytest
 import scipy.sparse as sp
 
 from femdem.coupling import CoupledSolver, couple
-from femdem.coupling.kernels import constraint_residual, correct_fe_structured, residual_structured
+from femdem.coupling.kernels import constraint_residual, correct_fe_structured, correct_spheres, residual_structured
 from femdem.coupling.multipliers import ConstraintSystem
 from femdem.coupling.multipliers.cholesky import Cholesky, chol_solve, node_ordering
 from femdem.coupling.multipliers.exact import Exact
@@ -131,6 +131,50 @@ def test_fused_kernels_equal_the_csr_operators(compatible, block):
         np.testing.assert_allclose(f, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
         np.testing.assert_allclose(u - u0, dt2 * inv_m[:, None] * ref, rtol=0,
                                    atol=1e-10 * dt2 * np.abs(inv_m[:, None] * ref).max())
+
+
+@pytest.mark.parametrize("rotations", [True, False])
+def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations):
+    """Exact.step (residual + scatter, solve, gather + spheres, u_r += z) = the solver's steps (3)-(5)."""
+    br, fe, dem, _ = block
+    model = couple(fe, dem, br, multiplier="exact", rotations=rotations)
+    m = model.multiplier
+    assert m.fused
+    sol = CoupledSolver(model)
+    compatible(sol, model, seed=8)
+    for _ in range(3):
+        sol.step()
+    ops, ds, c = model.ops, sol.dem.state, model.coupled
+    rng = np.random.default_rng(9)
+    u = rng.standard_normal((model.fe.n_nodes, 3)) * 1e-6
+    arrays = [ds.particle_x + 1e-7 * rng.standard_normal(ds.particle_x.shape),
+              ds.particle_theta + 1e-5 * rng.standard_normal(ds.particle_theta.shape),
+              ds.particle_v.copy(), ds.particle_omega.copy()]
+    v0c, w0c = ds.particle_v[c] * 0.9, ds.particle_omega[c] * 0.9
+    x0c = sol._x0c
+    # reference: the four kernels
+    ua, (xa, ta, va, wa) = u.copy(), [a.copy() for a in arrays]
+    ga, fa = np.empty(model.G.shape[0]), np.zeros((model.fe.n_nodes, 3))
+    residual_structured(ops.nodes, ops.N, ops.dNdx, ua, xa, x0c, ta, c, ga)
+    lam_a = m.solve(ga).copy()
+    correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam_a, 1.0 / model.fe.node_mass, model.dt**2, ua, fa)
+    work_a = correct_spheres(c, model.de_inv_mass, lam_a, model.dt, xa, va, ta, wa, v0c, w0c)
+    # fused
+    ub, (xb, tb, vb, wb) = u.copy(), [a.copy() for a in arrays]
+    gb, fb = np.empty(model.G.shape[0]), np.zeros((model.fe.n_nodes, 3))
+    lam_b, work_b = m.step(ub, xb, tb, vb, wb, c, x0c, v0c, w0c, gb, fb)
+    np.testing.assert_allclose(gb, ga, rtol=0, atol=1e-13 * np.abs(ga).max())
+    np.testing.assert_allclose(lam_b, lam_a, rtol=0, atol=1e-9 * np.abs(lam_a).max())
+    np.testing.assert_allclose(fb, fa, rtol=0, atol=1e-9 * np.abs(fa).max())
+    for a, b in ((ua, ub), (xa, xb), (ta, tb), (va, vb), (wa, wb)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
+    assert work_b == pytest.approx(work_a, rel=1e-9, abs=1e-12 * abs(work_a))
+    # and the corrected state meets the constraints: d - x0 = K u, theta = H u
+    gd = (xb[c] - x0c).reshape(-1) - model.K @ ub.reshape(-1)
+    assert np.abs(gd).max() < 1e-10 * np.abs(ga).max()
+    if rotations:
+        gw = tb[c].reshape(-1) - model.H @ ub.reshape(-1)
+        assert np.abs(gw).max() < 1e-10 * np.abs(ga[3 * model.n_coupled:]).max()
 
 
 def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):

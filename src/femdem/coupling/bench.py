@@ -67,6 +67,10 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
         solver_module.time = saved
     totals, mults = np.array(totals), np.array(mults)
     best = int(np.argmin(totals))
+    extra = fused_cost(sol)
+    if extra:
+        rest = totals[best] - mults[best]
+        extra["fused_share"] = float(extra["fused_seconds"] / (rest + extra["fused_seconds"]))
     m = model.multiplier
     inner = getattr(m, "inner", m)
     factor = getattr(inner, "factor", None)
@@ -80,7 +84,7 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
             "step_seconds": float(totals[best]), "multiplier_seconds": float(mults[best]),
             "multiplier_share": float(mults[best] / totals[best]),
             "multiplier_share_median": float(np.median(mults / totals)),
-            "step_seconds_mean": float(totals.mean())}
+            "step_seconds_mean": float(totals.mean()), **extra}
 
 
 def slab(seed: int = 1):
@@ -101,6 +105,46 @@ def slab(seed: int = 1):
     br = bridging_domain(core, mesh, pk.particle_x, pk.particle_radius, 2)
     fe, dem = build_parts(br, fem.LinearElastic(34e9, 0.2, 2400.0), elastic_params(), density=2400.0 / 0.6)
     return br, fe, dem
+
+
+def fused_cost(sol, reps: int = 20) -> dict:
+    """Steps (3)-(5) timed apart on the solver's current state (min over `reps`, thread CPU time): as the solver
+    runs them (four kernels) and as `Exact.step` (two passes), each on copies of the state. With the fused step
+    wired into the solver, ``fused_share`` would be the multiplier share (estimated from the measured step)."""
+    import numpy as np
+
+    from femdem.coupling.kernels import correct_fe_structured, correct_spheres, residual_structured
+
+    model, ds = sol.model, sol.dem.state
+    m, ops, c, dt = model.multiplier, model.ops, model.coupled, model.dt
+    inner = getattr(m, "inner", m)
+    if not getattr(inner, "fused", False) or inner is not m:
+        return {}
+    inv_m = 1.0 / model.fe.node_mass
+    base = [sol.fe_work.u_trial, ds.particle_x, ds.particle_theta, ds.particle_v, ds.particle_omega]
+
+    def fresh():
+        return [a.copy() for a in base]
+
+    def four(u, x, th, v, w):
+        residual_structured(ops.nodes, ops.N, ops.dNdx, u, x, sol._x0c, th, c, sol.g)
+        lam = m.solve(sol.g)
+        correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, inv_m, dt * dt, u, sol._f_c)
+        correct_spheres(c, model.de_inv_mass, lam, dt, x, v, th, w, sol._v_c0, sol._w_c0)
+
+    def two(u, x, th, v, w):
+        m.step(u, x, th, v, w, c, sol._x0c, sol._v_c0, sol._w_c0, sol.g, sol._f_c)
+
+    out = {}
+    for key, fn in (("four_kernels_seconds", four), ("fused_seconds", two)):
+        best = np.inf
+        for _ in range(reps):
+            arrays = fresh()
+            t0 = time.thread_time()
+            fn(*arrays)
+            best = min(best, time.thread_time() - t0)
+        out[key] = float(best)
+    return out
 
 
 def cube_block(n_elem: int, core: int, elem_size: float, radius: float, seed: int = 1):

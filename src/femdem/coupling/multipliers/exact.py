@@ -66,6 +66,7 @@ class Exact(Multiplier):
         slot = np.empty(nr, np.int64)
         slot[node_order] = 3 * np.arange(nr)                          # first permuted dof of each local node
         self._mc = 1.0 / system.de_inv_mass
+        self._de_inv = np.ascontiguousarray(system.de_inv_mass, dtype=float)
         self._inv_dt2 = 1.0 / system.dt**2
         self._b = np.empty(3 * nr)
         self._out = np.empty(system.G.shape[0])
@@ -73,6 +74,9 @@ class Exact(Multiplier):
         if self._ops is not None:                                     # element-structured G
             local = np.searchsorted(nodes, np.asarray(self._ops.nodes))
             self._slot = np.ascontiguousarray(slot[local])            # (n_dr, npe)
+            self._nodes, self._node_slot = nodes, slot                # for `step`
+            self._node_mass = 1.0 / system.fe_inv_mass[3 * nodes]
+            self._dt = float(system.dt)
         else:                                                         # CSR G with columns in the factor's order
             perm_dof = np.empty(3 * nr, np.int64)
             perm_dof[order] = np.arange(3 * nr)
@@ -85,6 +89,31 @@ class Exact(Multiplier):
             self._csr = (Gp.indptr.astype(np.int64), Gp.indices.astype(np.int64), Gp.data,
                          GpT.indptr.astype(np.int64), GpT.indices.astype(np.int64), GpT.data)
             self._y = np.empty(system.G.shape[0])
+
+    @property
+    def fused(self) -> bool:
+        """Whether `step` is available (element-structured G, not ``direct``)."""
+        return not self.direct and self._ops is not None
+
+    def step(self, u, x, theta, v, omega, coupled, x0c, v0c, w0c, g, f_c):
+        """Steps (3)-(5) of `femdem.coupling.solver` in two passes over the coupled spheres instead of four.
+
+        The same results as ``residual_structured -> solve -> correct_fe_structured -> correct_spheres`` to
+        round-off, using G^T lambda = dt^-2 M_r z (Woodbury: G_r^T D^-1 (g - G_r z) = b - (Q - M_r) z = M_r z):
+        the FE correction is u_r += z and needs no pass over the spheres. Pass 1 computes the residual g and
+        scatters b = G_r^T D^-1 g, pass 2 gathers G_r z, sets lambda and corrects the spheres.
+
+        u : (n_nodes, 3) trial displacements, corrected in place; x, theta, v, omega : sphere arrays (trial),
+        corrected in place; coupled, x0c : the coupled spheres and their reference positions; v0c, w0c : their
+        v(t - dt/2), omega(t - dt/2); g : (n_c,) out, the residuals; f_c : (n_nodes, 3) out, G^T lambda (written
+        at the overlap nodes only: zero elsewhere on entry, as left by earlier calls).
+        Returns (lambda, work of the multipliers on the spheres [J]).
+        """
+        f, sn, o = self.factor, self.factor.sn, self._ops
+        work = _exact_step(self._slot, o.nodes, o.N, o.dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c,
+                           self._mc, self._de_inv, self._dt, self._node_slot, self._nodes, self._node_mass,
+                           sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._b, g, self._out, f_c)
+        return self._out, work
 
     def solve(self, g: np.ndarray) -> np.ndarray:
         if self.direct:
@@ -166,3 +195,93 @@ def _solve_csr(g_ptr, g_idx, g_val, gt_ptr, gt_idx, gt_val, g, mc, inv_dt2, firs
         for k in range(g_ptr[r], g_ptr[r + 1]):
             s += g_val[k] * b[g_idx[k]]
         out[r] = inv_dt2 * mc[r] * (g[r] - s)
+
+
+@njit(cache=True, fastmath=CONTRACT)
+def _exact_step(slot, nodes, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, mc, de_inv, dt, node_slot, rnodes,
+                node_mass, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, g, lam, f_c):
+    """`Exact.step`: residual + scatter, Cholesky solve, gather + sphere corrections, u_r += z."""
+    n, npe = N.shape
+    rot = g.shape[0] > 3 * n
+    inv_dt2 = 1.0 / (dt * dt)
+    b[:] = 0.0
+    for j in range(n):                       # pass 1: g = [d~ - x0 - K u~; theta~ - H u~], b = G_r^T D^-1 g
+        d0 = d1 = d2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(npe):
+            i = nodes[j, a]
+            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
+            na = N[j, a]
+            d0 += na * u0
+            d1 += na * u1
+            d2 += na * u2
+            if rot:
+                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+                w0 += g1 * u2 - g2 * u1
+                w1 += g2 * u0 - g0 * u2
+                w2 += g0 * u1 - g1 * u0
+        p = coupled[j]
+        r = 3 * j
+        g[r] = x[p, 0] - x0c[j, 0] - d0
+        g[r + 1] = x[p, 1] - x0c[j, 1] - d1
+        g[r + 2] = x[p, 2] - x0c[j, 2] - d2
+        l0, l1, l2 = mc[r] * g[r], mc[r + 1] * g[r + 1], mc[r + 2] * g[r + 2]
+        m0 = m1 = m2 = 0.0
+        if rot:
+            r = 3 * n + 3 * j
+            g[r] = theta[p, 0] - 0.5 * w0
+            g[r + 1] = theta[p, 1] - 0.5 * w1
+            g[r + 2] = theta[p, 2] - 0.5 * w2
+            m0, m1, m2 = 0.5 * mc[r] * g[r], 0.5 * mc[r + 1] * g[r + 1], 0.5 * mc[r + 2] * g[r + 2]
+        for a in range(npe):
+            q = slot[j, a]
+            na = N[j, a]
+            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+            b[q] += na * l0 + (m1 * g2 - m2 * g1)
+            b[q + 1] += na * l1 + (m2 * g0 - m0 * g2)
+            b[q + 2] += na * l2 + (m0 * g1 - m1 * g0)
+    sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
+    work = 0.0
+    half_dt = 0.5 * dt
+    for j in range(n):                       # pass 2: lambda = dt^-2 D^-1 (g - G_r z); spheres: d -= g - G_r z
+        d0 = d1 = d2 = 0.0
+        w0 = w1 = w2 = 0.0
+        for a in range(npe):
+            q = slot[j, a]
+            z0, z1, z2 = b[q], b[q + 1], b[q + 2]
+            na = N[j, a]
+            d0 += na * z0
+            d1 += na * z1
+            d2 += na * z2
+            if rot:
+                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+                w0 += g1 * z2 - g2 * z1
+                w1 += g2 * z0 - g0 * z2
+                w2 += g0 * z1 - g1 * z0
+        p = coupled[j]
+        for c in range(3):
+            r = 3 * j + c
+            dc = d0 if c == 0 else (d1 if c == 1 else d2)
+            lr = inv_dt2 * mc[r] * (g[r] - dc)
+            lam[r] = lr
+            dv = dt * de_inv[r] * lr
+            x[p, c] -= dt * dv
+            v[p, c] -= dv
+            work -= half_dt * lr * (v[p, c] + v0c[j, c])
+            if rot:
+                r2 = 3 * n + r
+                wc = w0 if c == 0 else (w1 if c == 1 else w2)
+                lr2 = inv_dt2 * mc[r2] * (g[r2] - 0.5 * wc)
+                lam[r2] = lr2
+                dw = dt * de_inv[r2] * lr2
+                theta[p, c] -= dt * dw
+                omega[p, c] -= dw
+                work -= half_dt * lr2 * (omega[p, c] + w0c[j, c])
+    for k in range(rnodes.shape[0]):         # FE: G^T lambda = dt^-2 M_r z, u_r += z
+        i = rnodes[k]
+        q = node_slot[k]
+        for c in range(3):
+            z = b[q + c]
+            f_c[i, c] = inv_dt2 * node_mass[k] * z
+            u[i, c] += z
+    return work
