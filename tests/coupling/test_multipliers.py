@@ -177,6 +177,36 @@ def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations):
         assert np.abs(gw).max() < 1e-10 * np.abs(ga[3 * model.n_coupled:]).max()
 
 
+def test_fused_step_in_the_solver_follows_the_same_trajectory(compatible, block):
+    """The bench's emulation of the proposed solver hook (`Exact.step` in place of steps (3)-(5)) gives the
+    solver's own trajectory, multiplier work and constraint residual to round-off."""
+    from femdem.coupling.bench import _FusedHook
+
+    br, fe, dem, _ = block
+    runs = []
+    for fused in (False, True):
+        model = couple(fe, dem, br, multiplier="exact")
+        sol = CoupledSolver(model)
+        compatible(sol, model, seed=11)
+        hook = _FusedHook(sol) if fused else None
+        if hook is not None:
+            hook.__enter__()
+        try:
+            for _ in range(60):
+                sol.step()
+        finally:
+            if hook is not None:
+                hook.__exit__(None, None, None)
+        runs.append((sol.fe_state.node_u.copy(), sol.dem.state.particle_x.copy(), sol.dem.state.particle_theta.copy(),
+                     sol.work_de, sol.work_fe, sol.constraint_residual()))
+    (ua, xa, ta, wda, wfa, ra), (ub, xb, tb, wdb, wfb, rb) = runs
+    for a, b in ((ua, ub), (xa, xb), (ta, tb)):
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-10 * np.abs(a).max())
+    scale = abs(wda) + abs(wfa) + 1e-30
+    assert abs(wdb - wda) < 1e-6 * scale + 1e-20 and abs(wfb - wfa) < 1e-6 * scale + 1e-20
+    assert rb[0] < 1e-10 * np.abs(ub).max()
+
+
 def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):
     br, fe, dem, _ = block
     runs = []

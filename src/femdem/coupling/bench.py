@@ -28,7 +28,47 @@ def _clock_overhead(clock) -> float:
     return float(np.median(pairs))
 
 
-def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int = 5, clock: str = "cpu") -> dict:
+class _FusedHook:
+    """Emulates the proposed solver hook for ``exact`` without editing `femdem.coupling.solver`: while active,
+    the solver's residual kernel runs `Exact.step` (steps (3)-(5) in two passes), ``multiplier.solve`` returns
+    its lambda and the two correction kernels do nothing (the work on the spheres is handed back)."""
+
+    def __init__(self, sol):
+        import dataclasses
+
+        import femdem.coupling.solver as solver_module
+
+        self.sol, self.mod, self.exact = sol, solver_module, sol.model.multiplier
+        self.lam, self.work = None, 0.0
+        hook = self
+
+        class _Solve:
+            name = hook.exact.name
+
+            def solve(self, g):
+                return hook.lam
+
+        sol.model = dataclasses.replace(sol.model, multiplier=_Solve())
+
+    def residual(self, nodes, N, dNdx, u, x, x0c, theta, coupled, g):
+        ds, sol = self.sol.dem.state, self.sol
+        self.lam, self.work = self.exact.step(u, x, theta, ds.particle_v, ds.particle_omega, coupled, x0c,
+                                              sol._v_c0, sol._w_c0, g, sol._f_c)
+
+    def __enter__(self):
+        m = self.mod
+        self.saved = (m.residual_structured, m.correct_fe_structured, m.correct_spheres)
+        m.residual_structured = self.residual
+        m.correct_fe_structured = lambda *a: None
+        m.correct_spheres = lambda *a: self.work
+        return self
+
+    def __exit__(self, *exc):
+        self.mod.residual_structured, self.mod.correct_fe_structured, self.mod.correct_spheres = self.saved
+
+
+def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int = 5, clock: str = "cpu",
+            fused: bool = False) -> dict:
     """Time `steps` coupled steps in `batches` batches after 20 warm-up steps.
 
     ``clock="cpu"`` times by this thread's CPU time (`time.thread_time`, also for the solver's own timing of
@@ -36,7 +76,10 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
     the time other jobs hold the core, CPU time does not (it still pays for their cache pollution).
     ``clock="wall"``: `time.perf_counter`. ``step_seconds`` and ``multiplier_seconds`` are per step in the
     fastest batch, ``multiplier_share`` their ratio; ``multiplier_share_median`` is the median of the batches'
-    shares and ``step_seconds_mean`` the mean over all batches."""
+    shares and ``step_seconds_mean`` the mean over all batches. ``fused`` (``exact`` only): run the solver with
+    `Exact.step` in place of its four kernels (`_FusedHook`), as the proposed solver hook would."""
+    import contextlib
+
     import types
 
     import numpy as np
@@ -46,16 +89,24 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
 
     tick = {"cpu": time.thread_time, "wall": time.perf_counter}[clock]
     sol = CoupledSolver(model)
+    hook = contextlib.nullcontext()
+    if fused:
+        if not getattr(model.multiplier, "fused", False):
+            raise SystemExit(f"--fused: {model.multiplier.name} has no fused step (exact only)")
+        hook = _FusedHook(sol)
     sol.dem.state.particle_v[:] = 1e-3          # any motion; the cost does not depend on it
-    for _ in range(20):                         # warm-up (compilation, caches)
-        sol.step()
+    with hook:
+        for _ in range(20):                     # warm-up (compilation, caches)
+            sol.step()
     overhead = _clock_overhead(tick)
     sol.timing = True
     per_batch = max(1, steps // batches)
     totals, mults = [], []
     saved = solver_module.time
     solver_module.time = types.SimpleNamespace(perf_counter=tick)   # the solver's timer reads our clock
+    hook_ctx = hook
     try:
+        hook_ctx.__enter__()
         for _ in range(batches):
             sol.multiplier_seconds = 0.0
             t0 = tick()
@@ -64,17 +115,18 @@ def measure(model, steps: int, setup_seconds: float = float("nan"), batches: int
             totals.append((tick() - t0) / per_batch)
             mults.append(max(0.0, sol.multiplier_seconds / per_batch - overhead))
     finally:
+        hook_ctx.__exit__(None, None, None)
         solver_module.time = saved
     totals, mults = np.array(totals), np.array(mults)
     best = int(np.argmin(totals))
-    extra = fused_cost(sol)
+    extra = {} if fused else fused_cost(sol)
     if extra:
         rest = totals[best] - mults[best]
         extra["fused_share"] = float(extra["fused_seconds"] / (rest + extra["fused_seconds"]))
     m = model.multiplier
     inner = getattr(m, "inner", m)
     factor = getattr(inner, "factor", None)
-    return {"multiplier": m.name, "spheres": int(model.dem.n_particles),
+    return {"multiplier": m.name + (" (fused step)" if fused else ""), "spheres": int(model.dem.n_particles),
             "coupled_spheres": int(model.n_coupled), "fe_nodes": int(model.fe.n_nodes),
             "fe_elements": int(model.fe.n_elems),
             "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
@@ -182,7 +234,8 @@ def main(argv=None) -> int:
     p.add_argument("--slab", action="store_true", help="run the slab's coupled model (~7 400 coupled spheres)")
     p.add_argument("--elem-size", type=float, default=5e-3)
     p.add_argument("--radius", type=float, default=1e-3)
-    p.add_argument("--variants", default="exact,diagonal,relaxed_diagonal", help="with --block")
+    p.add_argument("--variants", default="exact,diagonal,relaxed_diagonal", help="with --block / --slab")
+    p.add_argument("--fused", action="store_true", help="also time exact with its fused step (`_FusedHook`)")
     args = p.parse_args(argv)
     if args.block is not None or args.slab:
         t0 = time.perf_counter()
@@ -200,15 +253,26 @@ def main(argv=None) -> int:
             model = couple(fe, dem, br, multiplier=name)
             r = measure(model, args.steps, time.perf_counter() - t0, args.batches, args.clock)
             print(json.dumps(dict(case=case, **r)), flush=True)
+            if args.fused and name == "exact":
+                r = measure(model, args.steps, float("nan"), args.batches, args.clock, fused=True)
+                print(json.dumps(dict(case=case, **r)), flush=True)
         return 0
     bar = Bar(dict(FULL, layer_list=[0, 3, 6, 9]))
     for name in ("exact", "diagonal", "relaxed", "relaxed_diagonal"):
-        r = measure(bar.coupled(args.layers, name), args.steps, batches=args.batches, clock=args.clock)
+        model = bar.coupled(args.layers, name)
+        r = measure(model, args.steps, batches=args.batches, clock=args.clock)
         print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **r)), flush=True)
+        if args.fused and name == "exact":
+            r = measure(model, args.steps, batches=args.batches, clock=args.clock, fused=True)
+            print(json.dumps(dict(case=f"reflection bar, {args.layers} layers", **r)), flush=True)
     br, fe, dem, _ = build_block(dict(QUICK))
     for name in ("exact", "diagonal"):
-        r = measure(couple(fe, dem, br, multiplier=name), args.steps, batches=args.batches, clock=args.clock)
+        model = couple(fe, dem, br, multiplier=name)
+        r = measure(model, args.steps, batches=args.batches, clock=args.clock)
         print(json.dumps(dict(case="patch block", **r)), flush=True)
+        if args.fused and name == "exact":
+            r = measure(model, args.steps, batches=args.batches, clock=args.clock, fused=True)
+            print(json.dumps(dict(case="patch block", **r)), flush=True)
     return 0
 
 
