@@ -1,34 +1,43 @@
 r"""``femdem study reflection``: spurious reflected energy against the overlap width (the seed's Table 1).
 
-Protocol (the seed does not publish its own; this one is stated in full in docs/coupling.md §6):
+Protocol (the seed does not publish its own; this one is stated in full in docs/coupling.md §9):
 
 - a prismatic bar along x, square cross-section b = ``width`` mean diameters (4: 8 mm; round(b/h) FE elements
-  across), DE region 0 <= x <= L_de, an
-  overlap of n in {0, 3, 6, 9} FE element layers, then FE to the end L; FE elements of length h = ``ratio``
-  mean DE diameters; one mesh and one packing for every n (the packing fills the DE region and the widest
-  overlap; each coupled model keeps the spheres with x <= L_de + n h);
+  across), DE region 0 <= x <= L_de, an overlap of n in {0, 3, 6, 9} FE element layers, then FE to the end L;
+  FE elements of length h = ``ratio`` mean DE diameters; one mesh and one packing for every n (the packing fills
+  the DE region and the widest overlap; each coupled model keeps the spheres with x <= L_de + n h);
 - the FE material is the DE bar's continuum: the same mass per length and the P-wave modulus of the packed bar
   (a static solve of its link network under the same lateral conditions), nu = 0.2, so that a wave the mesh
   resolves meets no impedance step (with the calibrated bulk E = 34 GPa the long pulse reflected 1 %);
-- quasi-1D (uniaxial strain): every FE node held laterally, spheres
-  touching a lateral face held in that direction; elastic materials, no damping, no contact detection;
+- quasi-1D (uniaxial strain): every FE node held laterally; the spheres touching a lateral face held in that
+  direction (``lateral = walls``, default) or every sphere held laterally (``all``: the DE part then has the
+  FE part's lateral conditions exactly); elastic materials, no damping, no contact detection;
 - the pulse is born in the DE part: the spheres touching x = 0 get a half-sine velocity V sin(pi t / T) for
-  0 < t < T, then stay fixed. ``pulse`` = c T / h (c: the FE P-wave speed): 2 by default, so its spectrum
-  (main lobe to ~1.5 / T) reaches well past the FE mesh's cut-off 2c/h (lumped linear elements); the low-frequency
-  pulse has ``low_pulse`` = 12, resolved by the mesh;
-- reflected energy: the energy of the difference between the coupled field and the field of a pure-DEM bar cut
-  from the same packing (all spheres to x = L), over the spheres of the DE-only part x < L_de - D and the links
-  between them, at t_m = (L_de + n h + c T + 2 h) / c: the incident pulse has then crossed the overlap and the
-  spurious wave has not yet come back to the interface (both runs are linear and identical until the pulse
-  reaches the overlap, so the difference *is* the spurious wave; the packing's own back-scatter cancels);
+  0 < t < T, then stay fixed. ``pulse`` = c T / h (c: the FE P-wave speed): 2 by default, which puts 18 % of its
+  energy spectrum above the FE mesh's cut-off 2c/h (lumped linear elements; ``pulse_energy_above_cutoff``);
+  the low-frequency pulse has ``low_pulse`` = 12 (0.03 % above the cut-off);
+- reflected energy: the energy (kinetic, link and moment-transfer) of the difference between the coupled field
+  and the field of a pure-DEM bar cut from the same packing (all spheres to x = L), over the spheres of the
+  DE-only part x < L_de - D and the links between them, at **one** time for every n and variant,
+  t_m = (L_de + 2 n_max h + c T + 2 h) / c: the incident pulse has crossed the widest overlap and what its far
+  edge reflects is back in the DE-only part, while the spurious wave reflected by the driven end has not left it
+  again (checked: de_length > n_max + pulse/2 + 2) and the end of the FE part has not echoed back (fe_length >
+  pulse/2 + 2). Both runs are linear and identical until the pulse reaches the overlap, so the difference *is*
+  the spurious wave; the packing's own back-scatter cancels. The packing also scatters part of the pulse into
+  slower trailing waves (``trailing_energy_fraction``: the reference's energy still in the DE-only part when the
+  main pulse should have left it, at (L_de + c T + 2 h) / c); they keep reaching the interface after the main
+  pulse, which is why t_m is the same for every n;
+- ``packings`` packings (seeds ``seed``, ``seed`` + 1, ...; each with its own FE modulus): R is their mean;
+  ``attenuation_spread_percent`` is the standard deviation of the per-packing attenuations;
 - ``reflected_fraction`` = that / incident energy (the pure-DEM bar's energy after the drive); ``attenuation_percent``
   = 100 (1 - R_method / R_exact) at the same n;
 - ``low_frequency_loss_percent`` = 100 (E_inc - E(t_m)) / E_inc of the coupled model under the long pulse: the
   energy the interface dissipates (the weighted total energy is conserved by ``exact``);
 - n = 0: no overlap; the spheres touching the interface plane are tied to the FE face (`coupling.bridging`).
 
-Outputs: summary.json, table.md (beside the seed's Table 1), history.csv (spurious energy against time),
-energy_histories.png, attenuation.png, and a sensitivity block (pulse width, FE/DE size ratio) without --quick.
+Outputs: summary.json, table.md (beside the seed's Table 1), history.csv (spurious energy against time, every
+packing), energy_histories.png (first packing, t_m dashed), attenuation.png (with the packing spread), and a
+sensitivity block (pulse width, FE/DE size ratio, lateral conditions) without --quick.
 """
 
 from __future__ import annotations
@@ -47,12 +56,12 @@ METHODS = ("exact", "diagonal", "relaxed", "relaxed_diagonal")
 SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0, 56, 82, 84],
               "relaxed_diagonal": [0, 94, 96, 98]}
 
-FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "ratio": 4.0, "layers": "0,3,6,9", "pulse": 2.0,
-        "low_pulse": 12.0, "velocity": 1.0, "de_length": 14.0, "fe_length": 10.0, "sensitivity": 1,
-        "width": 4.0}
-QUICK = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "ratio": 3.0, "layers": "0,3", "pulse": 2.0,
-         "low_pulse": 8.0, "velocity": 1.0, "de_length": 9.0, "fe_length": 7.0, "sensitivity": 0,
-        "width": 4.0}
+FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 3, "ratio": 4.0, "layers": "0,3,6,9",
+        "pulse": 2.0, "low_pulse": 12.0, "velocity": 1.0, "de_length": 18.0, "fe_length": 10.0, "sensitivity": 1,
+        "width": 4.0, "lateral": "walls"}
+QUICK = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 1, "ratio": 3.0, "layers": "0,3", "pulse": 2.0,
+         "low_pulse": 8.0, "velocity": 1.0, "de_length": 10.0, "fe_length": 7.0, "sensitivity": 0,
+         "width": 4.0, "lateral": "walls"}
 
 
 def add_arguments(parser):
@@ -71,11 +80,17 @@ def parse_options(options: dict, quick: bool) -> dict:
     for key in ("radius", "ratio", "width", "pulse", "low_pulse", "velocity", "de_length", "fe_length"):
         if not out[key] > 0:
             raise InputError(f"--set {key}={out[key]}: must be > 0")
+    if out["lateral"] not in ("all", "walls"):
+        raise InputError(f"--set lateral={out['lateral']}: must be all or walls")
+    if out["packings"] < 1:
+        raise InputError(f"--set packings={out['packings']}: must be >= 1")
     n = max(out["layer_list"])
     for p in (out["pulse"], out["low_pulse"]):
-        if out["de_length"] <= (n + p + 2.0) / 2.0 + 1.0:
-            raise InputError(f"--set de_length={out['de_length']:g}: must exceed (layers + pulse + 2)/2 + 1 = "
-                             f"{(n + p + 2.0) / 2.0 + 1.0:g} elements, or the spurious wave returns before t_m")
+        # t_m = (L_de + 2 n h + c T + 2 h) / c must come before the spurious wave, reflected by the driven end,
+        # leaves the DE-only part again (about 3 L_de / c)
+        if out["de_length"] <= n + p / 2.0 + 2.0:
+            raise InputError(f"--set de_length={out['de_length']:g}: must exceed layers + pulse/2 + 2 = "
+                             f"{n + p / 2.0 + 2.0:g} elements, or the spurious wave leaves the DE part before t_m")
         if out["fe_length"] <= p / 2.0 + 2.0:
             raise InputError(f"--set fe_length={out['fe_length']:g}: must exceed pulse/2 + 2 elements")
     return out
@@ -100,11 +115,11 @@ class Bar:
         h = opts["ratio"] * D
         self.h, self.D = h, D
         n_de, n_fe, n_max = opts["de_length"], opts["fe_length"], max(opts["layer_list"])
-        self.n_elem = int(round(n_de + n_max + n_fe))
+        self.n_elem = round(n_de + n_max + n_fe)
         self.L_de = n_de * h
         self.L = self.n_elem * h
         b = self.b = opts["width"] * D
-        across = max(1, int(round(b / h)))
+        across = max(1, round(b / h))
         self.mesh = fem.box_mesh([0, 0, 0], [self.L, b, b], counts=(self.n_elem, across, across))
         self.region = Box((0.0, 0.0, 0.0), (self.L_de, b, b))
         pk = pack_region(Box((0.0, 0.0, 0.0), (self.L, b, b)), opts["radius"], opts["spread"], seed=opts["seed"])
@@ -138,7 +153,7 @@ class Bar:
         known[ends, 0] = True
         val[ends, 0] = eps * x[ends, 0]
         for axis in (1, 2):
-            known[(x[:, axis] < 1.05 * r) | (x[:, axis] > self.b - 1.05 * r), axis] = True
+            known[self.lateral_held(x, r, axis), axis] = True
         known, val = known.ravel(), val.ravel()
         free = np.flatnonzero(~known)
         q = val.copy()
@@ -163,12 +178,17 @@ class Bar:
 
         return build_model(self.x, self.r, self.params, density=self.density)
 
+    def lateral_held(self, x, r, axis) -> np.ndarray:
+        """Spheres held in direction `axis`: every sphere (``lateral = all``: uniaxial strain in the DE part as in
+        the FE part, whose every node is held laterally) or those touching a lateral face (``walls``)."""
+        if self.opts["lateral"] == "all":
+            return np.ones(len(r), bool)
+        return (x[:, axis] < 1.05 * r) | (x[:, axis] > self.b - 1.05 * r)
+
     def hold(self, solver_dem, x, r):
-        """Lateral rollers on the spheres touching a lateral face; the driven spheres at x = 0."""
-        b = self.b
+        """Lateral rollers (`lateral_held`); the driven spheres at x = 0."""
         for axis in (1, 2):
-            touch = (x[:, axis] < 1.05 * r) | (x[:, axis] > b - 1.05 * r)
-            solver_dem.fixed[touch, axis] = True
+            solver_dem.fixed[self.lateral_held(x, r, axis), axis] = True
         drive = x[:, 0] < 1.05 * r
         solver_dem.fixed[drive, 0] = True
         return drive
@@ -186,8 +206,9 @@ def _probe_stiffness(bar: Bar, dem_model):
     pos[bar.probe] = np.arange(len(bar.probe))
     pairs = dem_model.link_pairs
     sel = (pos[pairs[:, 0]] >= 0) & (pos[pairs[:, 1]] >= 0)
+    kr = dem_model.link_kr[sel] if len(dem_model.link_kr) else None     # the moment transfer's energy too
     return link_network_stiffness(bar.x[bar.probe], bar.r[bar.probe], pos[pairs[sel]], dem_model.link_kn[sel],
-                                  dem_model.link_ks[sel], None)
+                                  dem_model.link_ks[sel], kr)
 
 
 def _snapshot(state, idx):
@@ -202,14 +223,14 @@ def _diff_energy(Kp, mass6, a, b):
 
 
 def run_reference(bar: Bar, dt: float, T: float, n_steps: int, record: np.ndarray):
-    """Pure-DEM bar: probe snapshots at the recorded steps and the incident energy."""
+    """Pure-DEM bar: probe snapshots at the recorded steps (and at rest, key -1) and the incident energy."""
     from femdem.dem.simulation import DEMSolver
 
     model = bar.pure_dem()
     s = DEMSolver(model, dt=dt, contacts=False)
     drive = bar.hold(s, bar.x, bar.r)
     pulse = _half_sine(bar.opts["velocity"], T)
-    snaps = {}
+    snaps = {-1: _snapshot(s.state, bar.probe)}
     e_inc = None
     for k in range(n_steps):
         s.v_fixed[drive, 0] = pulse((k + 0.5) * dt)
@@ -251,33 +272,60 @@ def run_coupled(bar: Bar, model, T: float, n_steps: int, record: np.ndarray):
     return snaps, energy
 
 
+def measure_times(bar: Bar, layers, T: float) -> dict:
+    """t_m, one for every overlap width: the incident pulse (duration T) has crossed the widest overlap and what
+    its far edge reflects has come back to the DE-only part, with a margin of two elements. One time for all n,
+    because the packing's trailing waves (slow scattered and dispersed content, ``trailing_energy_fraction``)
+    keep reaching the interface after the main pulse: measured at different times, the overlaps would not see
+    the same incident field."""
+    t = (bar.L_de + 2 * max(layers) * bar.h + bar.c * T + 2 * bar.h) / bar.c
+    return {n: t for n in layers}
+
+
 def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_rows: list):
     """R[method][n] and the interface loss [method][n] for one pulse width (in FE element lengths)."""
     models = {(n, m): bar.coupled(n, m) for n in layers for m in methods}
     dt = min(mod.dt for mod in models.values())
     T = pulse_h * bar.h / bar.c
-    t_m = {n: (bar.L_de + n * bar.h + bar.c * T + 2 * bar.h) / bar.c for n in layers}
+    t_m = measure_times(bar, layers, T)
+    # the packing's own scattering: the reference's energy still in the DE-only part when the main pulse
+    # (front at c, duration T) should have left it, and when the first spurious wave is measured
+    t_c = (bar.L_de + bar.c * T + 2 * bar.h) / bar.c
     n_steps = int(np.ceil(max(t_m.values()) / dt)) + 1
     every = max(1, n_steps // 120)
-    record = set(range(0, n_steps, every)) | {int(round(t_m[n] / dt)) for n in layers}
+    k_c = round(t_c / dt)
+    record = set(range(0, n_steps, every)) | {round(t_m[n] / dt) for n in layers} | {k_c}
     ref_model, ref, e_inc = run_reference(bar, dt, T, n_steps, record)
     Kp = _probe_stiffness(bar, ref_model)
     mass6 = np.concatenate([np.repeat(ref_model.particle_mass[bar.probe, None], 3, axis=1),
                             np.repeat(ref_model.particle_inertia[bar.probe, None], 3, axis=1)], axis=1).reshape(-1)
     refl, loss = {m: {} for m in methods}, {m: {} for m in methods}
     for n in layers:
-        k_m = int(round(t_m[n] / dt))
+        k_m = round(t_m[n] / dt)
         for m in methods:
             model = bar.coupled(n, m, dt=dt)
             snaps, energy = run_coupled(bar, model, T, k_m + 1, record)
             refl[m][n] = _diff_energy(Kp, mass6, snaps[k_m], ref[k_m]) / e_inc
             loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
             for k in sorted(snaps):
-                hist_rows.append((label, n, METHODS.index(m) if m in METHODS else -1, k * dt,
+                hist_rows.append((label, bar.opts["seed"], n, METHODS.index(m) if m in METHODS else -1, k * dt,
                                   _diff_energy(Kp, mass6, snaps[k], ref[k]) / e_inc))
     info = {"dt": dt, "pulse_duration": T, "steps": n_steps, "incident_energy": e_inc,
-            "measure_time": {str(n): t_m[n] for n in layers}}
+            "measure_time": {str(n): t_m[n] for n in layers},
+            "trailing_energy_fraction": _diff_energy(Kp, mass6, ref[k_c], ref[-1]) / e_inc}
     return refl, loss, info
+
+
+def packing_runs(opts: dict, layers, methods, pulse_h: float, label: str, hist_rows: list):
+    """`reflection_runs` on ``packings`` packings (seeds seed, seed + 1, ...): R and loss averaged over them,
+    and each packing's own figures."""
+    per = []
+    for i in range(opts["packings"]):
+        bar = Bar(dict(opts, seed=opts["seed"] + i))
+        per.append((bar,) + reflection_runs(bar, layers, methods, pulse_h, label, hist_rows))
+    refl = {m: {n: float(np.mean([p[1][m][n] for p in per])) for n in layers} for m in methods}
+    loss = {m: {n: float(np.mean([p[2][m][n] for p in per])) for n in layers} for m in methods}
+    return refl, loss, per
 
 
 def attenuation(refl: dict, methods, layers) -> dict:
@@ -286,47 +334,79 @@ def attenuation(refl: dict, methods, layers) -> dict:
 
 def reflection_study(outdir: Path, opts: dict) -> dict:
     t0 = time.perf_counter()
-    bar = Bar(opts)
     layers = opts["layer_list"]
     rows: list = []
-    refl, loss, info = reflection_runs(bar, layers, METHODS + ("exact_translations",), opts["pulse"], "high", rows)
-    low_refl, low_loss, low_info = reflection_runs(bar, layers, METHODS, opts["low_pulse"], "low", rows)
+    refl, loss, per = packing_runs(opts, layers, METHODS + ("exact_translations",), opts["pulse"], "high", rows)
+    low_refl, low_loss, low_per = packing_runs(opts, layers, METHODS, opts["low_pulse"], "low", rows)
+    bar, info, low_info = per[0][0], per[0][3], low_per[0][3]
     att = attenuation(refl, METHODS, layers)
+    table = lambda d, methods: {m: {str(n): d[m][n] for n in layers} for m in methods}
+    per_packing = {str(p[0].opts["seed"]): {"attenuation_percent": attenuation(p[1], METHODS, layers),
+                                            "reflected_fraction": table(p[1], METHODS),
+                                            "low_frequency_loss_percent": table(q[2], METHODS),
+                                            "trailing_energy_fraction": p[3]["trailing_energy_fraction"]}
+                   for p, q in zip(per, low_per)}
     summary = {
         "attenuation_percent": att,
-        "reflected_fraction": {m: {str(n): refl[m][n] for n in layers} for m in METHODS},
-        "low_frequency_loss_percent": {m: {str(n): low_loss[m][n] for n in layers} for m in METHODS},
-        "low_frequency_reflected_fraction": {m: {str(n): low_refl[m][n] for n in layers} for m in METHODS},
+        "reflected_fraction": table(refl, METHODS),
+        "low_frequency_loss_percent": table(low_loss, METHODS),
+        "low_frequency_reflected_fraction": table(low_refl, METHODS),
         "translations_only_reflected_fraction": {str(n): refl["exact_translations"][n] for n in layers},
-        "high_frequency_loss_percent": {m: {str(n): loss[m][n] for n in layers} for m in refl},
+        "high_frequency_loss_percent": table(loss, refl),
         "seed_attenuation_percent": SEED_TABLE,
+        "attenuation_spread_percent": {m: {str(n): float(np.std([v["attenuation_percent"][m][str(n)]
+                                                                for v in per_packing.values()]))
+                                           for n in layers} for m in METHODS},
+        "per_packing": per_packing,
         "protocol": {"fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h, "mean_diameter": bar.D,
+                     "packings": opts["packings"], "packing_seeds": [int(k) for k in per_packing],
                      "pulse_in_elements": opts["pulse"], "low_pulse_in_elements": opts["low_pulse"],
                      "fe_p_wave_modulus": bar.modulus, "fe_young": bar.material.young, "wave_speed": bar.c,
                      "de_length": bar.L_de, "bar_length": bar.L, "cross_section": bar.b,
-                     "fe_cutoff_frequency": 2 * bar.c / bar.h / (2 * np.pi), "pulse_frequency": 1 / info["pulse_duration"],
-                     "spheres": int(len(bar.r)), "probe_spheres": int(len(bar.probe)), "high": info, "low": low_info},
+                     "fe_cutoff_frequency": 2 * bar.c / bar.h / (2 * np.pi),
+                     "pulse_frequency": 1 / info["pulse_duration"],
+                     "pulse_energy_above_cutoff": energy_above_cutoff(opts["pulse"]),
+                     "low_pulse_energy_above_cutoff": energy_above_cutoff(opts["low_pulse"]),
+                     "spheres": len(bar.r), "probe_spheres": len(bar.probe), "high": info, "low": low_info},
     }
     if opts["sensitivity"]:
         sens = {}
         n_s = [n for n in layers if n > 0] or layers
         for label, change in (("pulse_x0.5", {"pulse": 0.5 * opts["pulse"]}), ("pulse_x2", {"pulse": 2 * opts["pulse"]}),
                               ("pulse_x4", {"pulse": 4 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
-                              ("ratio_8", {"ratio": 8.0}), ("packing_seed_4", {"seed": 4})):
+                              ("ratio_8", {"ratio": 8.0}), ("lateral_all", {"lateral": "all"})):
             o = dict(opts, **change)
             try:
                 parse_options({k: v for k, v in o.items() if k in FULL and k != "layers"}, False)
             except InputError as exc:
                 sens[label] = {"skipped": str(exc)}
                 continue
-            b = Bar(o)
-            r_s, _, _ = reflection_runs(b, n_s, METHODS, o["pulse"], label, [])
+            r_s, _, p_s = packing_runs(o, n_s, METHODS, o["pulse"], label, [])
             sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
-                           "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS}}
+                           "trailing_energy_fraction": float(np.mean([p[3]["trailing_energy_fraction"] for p in p_s])),
+                           "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS},
+                           "attenuation_spread_percent": {
+                               m: {str(n): float(np.std([attenuation(p[1], METHODS, n_s)[m][str(n)] for p in p_s]))
+                                   for n in n_s} for m in METHODS}}
         summary["sensitivity"] = sens
     summary["seconds"] = time.perf_counter() - t0
     _write(outdir, summary, rows, layers, opts)
     return summary
+
+
+def energy_above_cutoff(pulse_h: float) -> float:
+    """Fraction of the energy spectrum of the half-sine velocity pulse V sin(pi t / T), T = pulse_h h / c, above
+    the FE cut-off 2 c / h (lumped linear elements): |V(f)|^2 ~ cos^2(pi f T) / (1 - 4 f^2 T^2)^2."""
+    from scipy.integrate import quad
+
+    def spectrum(x):                                   # x = f T
+        d = 1.0 - 4.0 * x * x
+        return (np.cos(np.pi * x) / d) ** 2 if abs(d) > 1e-9 else (np.pi / 4.0) ** 2
+
+    top = 400.0
+    cut = pulse_h / np.pi                              # f_cut T = (c / (pi h)) (pulse_h h / c)
+    total = quad(spectrum, 0.0, top, limit=4000)[0]
+    return float(quad(spectrum, cut, top, limit=4000)[0] / total)
 
 
 def _write(outdir: Path, summary: dict, rows: list, layers, opts):
@@ -334,18 +414,21 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
 
     with open(outdir / "history.csv", "w", newline="") as f:
         w = csv.writer(f)
-        w.writerow(["pulse", "layers", "method", "time", "spurious_energy_fraction"])
-        for lab, n, m, t, e in rows:
-            w.writerow([lab, n, m, f"{t:.8g}", f"{e:.8g}"])
+        w.writerow(["pulse", "packing_seed", "layers", "method", "time", "spurious_energy_fraction"])
+        for lab, seed, n, m, t, e in rows:
+            w.writerow([lab, seed, n, m, f"{t:.8g}", f"{e:.8g}"])
     att, refl = summary["attenuation_percent"], summary["reflected_fraction"]
-    lines = ["| method | " + " | ".join(f"n = {n}" for n in layers) + " |",
+    spread = summary["attenuation_spread_percent"]
+    lines = [(f"attenuation vs exact at the same n (mean R over {opts['packings']} packing(s), +- the standard "
+              "deviation of the per-packing attenuations), seed's Table 1 in brackets"), "",
+             "| method | " + " | ".join(f"n = {n}" for n in layers) + " |",
              "|---|" + "---|" * len(layers)]
     for m in METHODS:
         cells = []
         for n in layers:
             seed = SEED_TABLE[m][[0, 3, 6, 9].index(n)] if n in (0, 3, 6, 9) else None
             s = f" (seed {seed} %)" if seed is not None else ""
-            cells.append(f"{att[m][str(n)]:.1f} %{s}, R = {refl[m][str(n)]:.2e}")
+            cells.append(f"{att[m][str(n)]:.1f} +- {spread[m][str(n)]:.1f} %{s}, R = {refl[m][str(n)]:.2e}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("| method (long pulse) | " + " | ".join(f"loss n = {n}" for n in layers) + " |")
@@ -366,11 +449,13 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
     for j, n in enumerate(layers):
         ax = axes[0, j]
         for mi, m in enumerate(METHODS):
-            pts = [(t, e) for lab, nn, mm, t, e in rows if lab == "high" and nn == n and mm == mi]
+            pts = [(t, e) for lab, seed, nn, mm, t, e in rows
+                   if lab == "high" and seed == opts["seed"] and nn == n and mm == mi]
             if pts:
                 t, e = zip(*pts)
                 ax.semilogy(np.array(t) * 1e6, np.maximum(e, 1e-12), label=m)
-        ax.set_title(f"n = {n} layers")
+        ax.axvline(summary["protocol"]["high"]["measure_time"][str(n)] * 1e6, color="k", lw=0.6, ls="--")
+        ax.set_title(f"n = {n} layers (t_m dashed)")
         ax.set_xlabel("t [us]")
         if j == 0:
             ax.set_ylabel("spurious energy in DE part / E_inc")
@@ -380,7 +465,8 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(5, 3.6))
     for m in METHODS:
-        ax.plot(layers, [att[m][str(n)] for n in layers], "o-", label=f"{m} (femdem)")
+        ax.errorbar(layers, [att[m][str(n)] for n in layers], yerr=[spread[m][str(n)] for n in layers],
+                    fmt="o-", capsize=2, label=f"{m} (femdem)")
         ax.plot([0, 3, 6, 9], SEED_TABLE[m], "x:", color=ax.lines[-1].get_color(), label=f"{m} (seed)")
     ax.set_xlabel("FE element layers in the overlap")
     ax.set_ylabel("attenuation vs exact [%]")
