@@ -131,6 +131,20 @@ def test_fused_kernels_equal_the_csr_operators(compatible, block):
         np.testing.assert_allclose(f, ref, rtol=0, atol=1e-12 * np.abs(ref).max())
         np.testing.assert_allclose(u - u0, dt2 * inv_m[:, None] * ref, rtol=0,
                                    atol=1e-10 * dt2 * np.abs(inv_m[:, None] * ref).max())
+    # a mesh with more nodes than the spheres' element nodes: the kernel then visits only the overlap's nodes
+    n_extra = ops.nodes.size + 1
+    big_n = model.fe.n_nodes + n_extra
+    u_big, f_big = np.zeros((big_n, 3)), np.zeros((big_n, 3))
+    inv_big = np.concatenate([inv_m, np.ones(n_extra)])
+    for _ in range(2):
+        lam = rng.standard_normal(model.G.shape[0])
+        u0 = u_big.copy()
+        correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, inv_big, dt2, u_big, f_big)
+        ref = (model.GT @ lam).reshape(-1, 3)
+        np.testing.assert_allclose(f_big[:model.fe.n_nodes], ref, rtol=0, atol=1e-12 * np.abs(ref).max())
+        assert not f_big[model.fe.n_nodes:].any() and not (u_big - u0)[model.fe.n_nodes:].any()
+        np.testing.assert_allclose((u_big - u0)[:model.fe.n_nodes], dt2 * inv_m[:, None] * ref, rtol=0,
+                                   atol=1e-10 * dt2 * np.abs(inv_m[:, None] * ref).max())
 
 
 @pytest.mark.parametrize("rotations", [True, False])

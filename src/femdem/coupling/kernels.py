@@ -170,19 +170,24 @@ def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
 def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
     """f_out (n_nodes, 3) = G^T lambda; u += dt^2 M_u^-1 f_out.
 
-    Only the nodes in `nodes` are visited (O(n_dr npe) work, plus clearing one byte per FE node for the
-    "already updated" marks): f_out must be zero at every other node on entry, as it is when only this kernel
-    writes it (it zeroes the nodes it visits first). Accumulating into f_out alone and updating u once per node
-    afterwards is ~20 % faster than updating u at every visit (half the read-modify-writes).
+    Two ways, whichever touches less memory: when the mesh has no more nodes than the coupled spheres have
+    element nodes (n_nodes <= n_dr npe: small meshes, the study cases), f_out is cleared and u updated over all
+    nodes (contiguous, vectorised); otherwise (a large mesh around a small overlap) only the visited nodes are
+    cleared and updated, once each, and f_out must then be zero at every other node on entry, as it is when only
+    this kernel writes it.
     """
     n, npe = N.shape
     rot = lam.shape[0] > 3 * n
-    for j in range(n):
-        for a in range(npe):
-            i = nodes[j, a]
-            f_out[i, 0] = 0.0
-            f_out[i, 1] = 0.0
-            f_out[i, 2] = 0.0
+    dense = u.shape[0] <= n * npe
+    if dense:
+        f_out[:] = 0.0
+    else:
+        for j in range(n):
+            for a in range(npe):
+                i = nodes[j, a]
+                f_out[i, 0] = 0.0
+                f_out[i, 1] = 0.0
+                f_out[i, 2] = 0.0
     for j in range(n):
         l0, l1, l2 = lam[3 * j], lam[3 * j + 1], lam[3 * j + 2]
         m0 = m1 = m2 = 0.0
@@ -195,6 +200,13 @@ def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
             f_out[i, 0] += na * l0 + (m1 * g2 - m2 * g1)
             f_out[i, 1] += na * l1 + (m2 * g0 - m0 * g2)
             f_out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
+    if dense:
+        for i in range(u.shape[0]):
+            s = dt2 * node_inv_mass[i]
+            u[i, 0] += s * f_out[i, 0]
+            u[i, 1] += s * f_out[i, 1]
+            u[i, 2] += s * f_out[i, 2]
+        return
     done = np.zeros(u.shape[0], np.bool_)
     for j in range(n):
         for a in range(npe):
