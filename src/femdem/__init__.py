@@ -11,3 +11,7 @@ __version__ = "0.1.0"
 # with other jobs (measured here: 5-10x slower packing and DEM steps). Passive waiting costs nothing measurable.
 # Set before numba starts its threading layer; a user's own setting is kept.
 _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
+# The parallel work is numba's; OpenBLAS threads of a vector dot product (the multiplier work, energies) competing
+# with numba's workers stalled a 20 us product to 13 ms per step in the coupled solver. One BLAS thread, unless the
+# user sets it (only effective when femdem is imported before numpy, as the CLI does).
+_os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")

@@ -44,3 +44,51 @@ frames = 3
 [run]
 duration = 4e-5
 """
+
+COUPLED_CASE = """
+# a small slab: DE core under a rigid sphere, one overlap layer, FE around it
+[dem]
+[dem.packing]
+region = { shape = "box", lo = [0.03, 0.01, 0.0], hi = [0.07, 0.05, 0.02] }
+radius = 1.5e-3
+seed = 2
+
+[fem]
+box = { lo = [0.0, 0.0, 0.0], hi = [0.1, 0.06, 0.02], elem_size = 0.005 }
+young = 34e9
+
+[coupling]
+region = { shape = "box", lo = [0.035, 0.015, 0.0], hi = [0.065, 0.045, 0.02] }
+layers = 1
+
+[impactor]
+radius = 0.008
+density = 7800.0
+position = [0.05, 0.03, 0.0282]
+velocity = [0.0, 0.0, -20.0]
+
+[[supports]]
+name = "ends"
+region = { shape = "box", lo = [-1.0, -1.0, -1.0], hi = [0.005, 1.0, 0.0] }
+fixed = ["z"]
+
+[[supports]]
+name = "far"
+region = { shape = "box", lo = [0.095, -1.0, -1.0], hi = [1.0, 1.0, 0.0] }
+fixed = ["z"]
+
+[[output.monitors]]
+name = "back"
+point = [0.05, 0.03, 0.0015]
+
+[[output.monitors]]
+name = "fe"
+point = [0.02, 0.03, 0.0]
+
+[output]
+frames = 3
+
+[run]
+duration = 6e-5
+checkpoint_every = 100
+"""

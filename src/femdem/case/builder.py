@@ -341,7 +341,8 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
         model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
         dt_crit = min(model.dt_fe, model.dt_de)
         if drv is not None:
-            dt_crit = min(dt_crit, drv.imp.stable_step(dm.particle_radius, dm.particle_mass))
+            # unweighted masses: the weighted spheres of the overlap are tied to the FE field
+            dt_crit = min(dt_crit, drv.imp.stable_step(dm.particle_radius, dm.particle_mass / br.particle_weight))
         dt = _check_dt(loaded, dt_crit)
         if dt != model.dt:
             model = couple(fe, dm, br, dt=dt, **kw)

@@ -2,8 +2,8 @@
 
 Translation only (no spin: a rigid sphere under frictionless-centred contact forces; the friction moments on the
 impactor are not integrated, which is recorded in `torque` for output). Central differences like the DEM.
-One kernel pass per step over all spheres: each sphere's contact force is written by one iteration (no race),
-and the reaction on the impactor is summed serially afterwards, so results are deterministic.
+One serial kernel pass per step over all spheres (a distance test each: about 1 ns a sphere, cheaper than
+launching threads), summing the reaction on the impactor in sphere order, so results are deterministic.
 """
 
 from __future__ import annotations
@@ -11,20 +11,24 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from femdem.contact.sphere_law import ImpactorContact
 from femdem.errors import InputError
 
 
-@njit(parallel=True, cache=True)
+@njit(cache=True)
 def impactor_forces(X, V, R, law, kd, e_star, mu, shear_ratio, x, v, omega, radius, dt,
                     fs, force, torque, reaction):
-    """Add impactor contact forces to `force`, `torque` of the spheres; write the force on the impactor from
-    each sphere into `reaction` (n, 3) (zero where no contact). fs (n, 3): tangential force history on spheres.
+    """Add impactor contact forces to `force`, `torque` of the spheres; write the total force on the impactor
+    into `reaction` (3,) and return the number of spheres in contact. fs (n, 3): tangential force history.
     """
     n = x.shape[0]
-    for j in prange(n):
+    reaction[0] = 0.0
+    reaction[1] = 0.0
+    reaction[2] = 0.0
+    count = 0
+    for j in range(n):
         d0 = x[j, 0] - X[0]
         d1 = x[j, 1] - X[1]
         d2 = x[j, 2] - X[2]
@@ -34,9 +38,6 @@ def impactor_forces(X, V, R, law, kd, e_star, mu, shear_ratio, x, v, omega, radi
             fs[j, 0] = 0.0
             fs[j, 1] = 0.0
             fs[j, 2] = 0.0
-            reaction[j, 0] = 0.0
-            reaction[j, 1] = 0.0
-            reaction[j, 2] = 0.0
             continue
         n0 = d0 / dist
         n1 = d1 / dist
@@ -82,9 +83,11 @@ def impactor_forces(X, V, R, law, kd, e_star, mu, shear_ratio, x, v, omega, radi
         torque[j, 0] += -lj * (n1 * f2 - n2 * f1)
         torque[j, 1] += -lj * (n2 * f0 - n0 * f2)
         torque[j, 2] += -lj * (n0 * f1 - n1 * f0)
-        reaction[j, 0] = -f0
-        reaction[j, 1] = -f1
-        reaction[j, 2] = -f2
+        reaction[0] -= f0
+        reaction[1] -= f1
+        reaction[2] -= f2
+        count += 1
+    return count
 
 
 @dataclass(eq=False)
@@ -104,7 +107,6 @@ class RigidSphereImpactor:
     contacts: int = 0
     node_contacts: int = 0
     _fs: np.ndarray | None = None
-    _reaction: np.ndarray | None = None
 
     def __post_init__(self):
         if not self.mass > 0:
@@ -131,14 +133,13 @@ class RigidSphereImpactor:
         n = len(particle_radius)
         if self._fs is None or len(self._fs) != n:
             self._fs = np.zeros((n, 3))
-            self._reaction = np.zeros((n, 3))
         c = self.contact
-        impactor_forces(self.position, self.velocity, self.radius, c.law_code, c.young_de * np.pi,
-                        c.effective_modulus, c.friction, c.shear_ratio, particle_x, particle_v, particle_omega,
-                        particle_radius, dt, self._fs, force, torque, self._reaction)
-        touching = np.flatnonzero(np.any(self._reaction != 0.0, axis=1))
-        self.contacts = len(touching)
-        self.force = self._reaction[touching].sum(axis=0) + self.mass * self.gravity
+        reaction = np.zeros(3)
+        self.contacts = int(impactor_forces(self.position, self.velocity, self.radius, c.law_code,
+                                            c.young_de * np.pi, c.effective_modulus, c.friction, c.shear_ratio,
+                                            particle_x, particle_v, particle_omega, particle_radius, dt, self._fs,
+                                            force, torque, reaction))
+        self.force = reaction + self.mass * self.gravity
 
     def add_node_forces(self, node_pos: np.ndarray, nodes: np.ndarray, stiffness: float, force: np.ndarray) -> int:
         """Penalty contact with the FE surface `nodes` at positions `node_pos` (call after `add_forces`): adds

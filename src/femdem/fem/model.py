@@ -226,7 +226,12 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
         elem_alpha_nodes = node_alpha[elem_nodes]             # (n_elems, npe)
         elem_mass_w = elem_mass_w * (elem_alpha_nodes @ N_mass.T)
         elem_qp_alpha = elem_alpha_nodes @ N_qp.T             # (n_elems, n_qp)
-        weighted = np.flatnonzero((elem_qp_alpha != 1.0).any(axis=1))
+        # elements whose nodes all have alpha = 1 are unweighted (their interpolated sum_a N_a = 1 is only 1
+        # to round-off, which would give every element its own shape and the slow assembled kernel)
+        unweighted = (elem_alpha_nodes == 1.0).all(axis=1)
+        elem_qp_alpha[unweighted] = 1.0
+        elem_mass_w[unweighted] = mass_wdetj[elem_shape[unweighted]]
+        weighted = np.flatnonzero(~unweighted)
         if len(weighted):
             # alpha-weighted elements get their own rows in the shape tables
             new = len(shape_elem) + np.arange(len(weighted))

@@ -38,8 +38,9 @@ class CoupledPart:
         self.packing = packing                       # (x, r, volume) of the input packing (for restarts)
         self.tensile_strength = tensile_strength
         self.warnings: list[str] = []
-        self.stress_ratio_max = 0.0
-        self._stress_where = None
+        self.stress_ratio = {"FE zone": 0.0, "overlap": 0.0}
+        self._warned: set[str] = set()
+        self._fe_zone = None
         g = np.asarray(gravity, float)
         fe, dem = solver.model.fe, solver.model.dem
         self._fe_gravity = fe.node_mass[:, None] * g[None, :] if np.any(g) else None
@@ -91,24 +92,37 @@ class CoupledPart:
                 fp._reaction[(s.name, c)] = float(r.sum())
 
     def _check_stress(self) -> None:
+        """Largest principal stress over f_t in the FE zone (elements whose nodes all have alpha = 1) and in the
+        overlap; the first time either passes 1, a warning naming the element, where and when."""
         if self.tensile_strength is None:
             return
         from femdem.fem import elem_stress_voigt
 
         fe = self.fe_part.model
-        s1 = principal_stress_max(elem_stress_voigt(fe, self.solver.fe_state.node_u))
-        e = int(np.argmax(s1))
-        ratio = float(s1[e]) / self.tensile_strength
-        if ratio > self.stress_ratio_max:
-            self.stress_ratio_max = ratio
-            self._stress_where = (e, float(self.time))
-        if ratio > 1.0 and not self.warnings:
-            c = fe.node_x[fe.elem_nodes[e]].mean(axis=0)
-            self.warnings.append(
-                f"warning: FE element {e} at ({', '.join(f'{v:.4g}' for v in c)}) m reaches a principal stress of "
-                f"{s1[e] / 1e6:.3g} MPa at t = {self.time:.4g} s, above the concrete tensile strength "
-                f"{self.tensile_strength / 1e6:.3g} MPa: the FE zone would crack; enlarge the DE core "
-                "(coupling.region or coupling.core_factor)")
+        if self._fe_zone is None:
+            self._fe_zone = (fe.node_alpha[fe.elem_nodes] == 1.0).all(axis=1) if fe.node_alpha is not None \
+                else np.ones(fe.n_elems, bool)
+        s1 = principal_stress_max(elem_stress_voigt(fe, self.solver.fe_state.node_u)) / self.tensile_strength
+        for zone, mask in (("FE zone", self._fe_zone), ("overlap", ~self._fe_zone)):
+            if not mask.any():
+                continue
+            idx = np.flatnonzero(mask)
+            e = int(idx[np.argmax(s1[idx])])
+            ratio = float(s1[e])
+            self.stress_ratio[zone] = max(self.stress_ratio[zone], ratio)
+            if ratio > 1.0 and zone not in self._warned:
+                self._warned.add(zone)
+                c = fe.node_x[fe.elem_nodes[e]].mean(axis=0)
+                self.warnings.append(
+                    f"warning: t = {self.time:.4g} s: FE element {e} at ({', '.join(f'{v:.4g}' for v in c)}) m in "
+                    f"the {zone} reaches a principal stress of {ratio * self.tensile_strength / 1e6:.3g} MPa, above "
+                    f"the concrete tensile strength {self.tensile_strength / 1e6:.3g} MPa: the concrete there "
+                    "would crack, which the linear FE cannot; enlarge the DE core (coupling.region or "
+                    "coupling.core_factor)")
+
+    @property
+    def stress_ratio_max(self) -> float:
+        return self.stress_ratio["FE zone"]
 
     # --- history and checks --------------------------------------------------------------------------
     def history(self) -> dict:
@@ -118,7 +132,8 @@ class CoupledPart:
         e = sol.energy()
         row.update({"multiplier_work": e["multiplier_work"], "momentum_x": e["momentum_x"],
                     "momentum_y": e["momentum_y"], "momentum_z": e["momentum_z"],
-                    "fe_stress_ratio_max": self.stress_ratio_max})
+                    "fe_stress_ratio_max": self.stress_ratio["FE zone"],
+                    "overlap_stress_ratio_max": self.stress_ratio["overlap"]})
         if self.monitors is not None:
             row.update(self.monitors.history(dem_state=sol.dem.state, dem_x0=sol.model.dem.particle_x0,
                                              fe_state=sol.fe_state))
@@ -159,7 +174,8 @@ class CoupledPart:
         x, r, vol = self.packing
         out.update({"coupled/input_x": x, "coupled/input_r": r, "coupled/input_volume": np.asarray(vol),
                     "coupled/work": np.array([sol.work_de, sol.work_fe]), "coupled/lambda": sol.lam,
-                    "coupled/stress_ratio_max": np.asarray(self.stress_ratio_max)})
+                    "coupled/stress_ratio": np.array([self.stress_ratio["FE zone"], self.stress_ratio["overlap"]]),
+                    "coupled/warned": np.array(["FE zone" in self._warned, "overlap" in self._warned])})
         if self.impactor is not None:
             out.update(self.impactor.state_arrays())
         return out
@@ -172,7 +188,9 @@ class CoupledPart:
         sol.fe_state = self.fe_part.state
         sol.work_de, sol.work_fe = (float(w) for w in arrays["coupled/work"])
         sol.lam = arrays["coupled/lambda"].copy()
-        self.stress_ratio_max = float(arrays["coupled/stress_ratio_max"])
+        fz, ov = (float(v) for v in arrays["coupled/stress_ratio"])
+        self.stress_ratio = {"FE zone": fz, "overlap": ov}
+        self._warned = {z for z, w in zip(("FE zone", "overlap"), arrays["coupled/warned"]) if w}
         if self.impactor is not None:
             self.impactor.restore(arrays)
 
@@ -186,7 +204,8 @@ class CoupledPart:
                             "de_layers": br.de_layers, "coupled_spheres": m.n_coupled, "rotations": m.rotations,
                             "dt_fe": m.dt_fe, "dt_de": m.dt_de, "multiplier_work": sol.work_de + sol.work_fe,
                             "constraint_residual_translation": gd, "constraint_residual_rotation": gw,
-                            "fe_stress_ratio_max": self.stress_ratio_max}}
+                            "fe_stress_ratio_max": self.stress_ratio["FE zone"],
+                            "overlap_stress_ratio_max": self.stress_ratio["overlap"]}}
         if self.impactor is not None:
             out["impactor"] = self.impactor.summary()
         if self.warnings:

@@ -66,7 +66,6 @@ class ImpactorDriver:
         fs = arrays["impactor/fs"]
         if len(fs):
             imp._fs = np.ascontiguousarray(fs.copy())
-            imp._reaction = np.zeros_like(imp._fs)
         imp.contacts, imp.node_contacts = (int(c) for c in arrays["impactor/counts"])
         self.max_force = float(arrays["impactor/max_force"])
 

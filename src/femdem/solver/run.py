@@ -78,7 +78,7 @@ def _model_sections(text_or_dict) -> dict:
     import tomllib
 
     d = tomllib.loads(text_or_dict) if isinstance(text_or_dict, str) else text_or_dict
-    return {k: d.get(k) for k in ("dem", "fem", "supports")}
+    return {k: d.get(k) for k in ("dem", "fem", "coupling", "impactor", "supports")}
 
 
 def _first_difference(a, b, path=""):
@@ -195,7 +195,11 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             history.row(row)
             for p in parts:      # the energy watch sees scheduled rows only, so a restart sees the same rows
                 p.check(step, watch=scheduled)
+                for w in getattr(p, "warnings", [])[len(warned):]:
+                    warned.append(w)
+                    logf(w)
 
+        warned: list[str] = []
         if ckpt is None:
             _initial_record(parts, history)
             checkpoint(0)
@@ -248,6 +252,10 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         }
         for p in parts:
             summary[p.name] = p.summary()
+        if warned:
+            summary["warnings"] = warned
+            for w in warned:
+                log(w)
         write_summary(tmp, summary)
         logf(f"done: {sched.n_steps - step0} steps in {wall:.2f} s")
         history.close()

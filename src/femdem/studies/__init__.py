@@ -14,4 +14,5 @@ STUDIES = {
     "patch": "femdem.studies.patch",
     "rotation": "femdem.studies.rotation",
     "reflection": "femdem.studies.reflection",
+    "slab": "femdem.studies.slab",
 }

@@ -1,0 +1,118 @@
+"""femdem run on a coupled case with an impactor: outputs, the FE stress warning, bitwise restart, bad input."""
+
+import json
+import tomllib
+
+import meshio
+import numpy as np
+import pytest
+
+from case_texts import COUPLED_CASE
+from femdem.cli import main
+from femdem.io.checkpoint import read_checkpoint
+from femdem.io.history import read_history
+from test_run import pvd_files
+
+
+@pytest.fixture(scope="module")
+def coupled_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("coupled")
+    case = folder / "case.toml"
+    case.write_text(COUPLED_CASE)
+    out = folder / "out"
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    return case, out
+
+
+def test_coupled_outputs(coupled_run):
+    case, out = coupled_run
+    s = json.loads((out / "summary.json").read_text())
+    cp = s["coupled"]
+    assert cp["coupling"]["coupled_spheres"] > 0 and cp["coupling"]["layers"] == 1
+    # the exact multipliers hold d = K u and theta = H u to round-off
+    assert cp["coupling"]["constraint_residual_translation"] < 1e-12
+    assert cp["coupling"]["constraint_residual_rotation"] < 1e-9
+    # the sphere hit the slab and bounced off part of its speed; links broke under it
+    assert cp["impactor"]["max_contact_force"] > 0 and cp["impactor"]["velocity"][2] > -20.0
+    assert cp["dem"]["broken_links"] > 0
+    h = read_history(out / "history.csv")
+    for col in ("impactor_z", "impactor_vz", "impactor_force_z", "back_disp_z", "fe_disp_z", "multiplier_work",
+                "dem_kinetic_energy", "fem_kinetic_energy", "momentum_z", "fe_stress_ratio_max",
+                "ends_fem_force_z"):
+        assert col in h, col
+    assert h["impactor_force_z"].max() > 0          # pushed up by the slab
+    assert h["back_disp_z"].min() < 0 and h["fe_disp_z"].min() < 0     # the back face and the FE part move down
+    # ParaView: spheres with alpha in [0, 1) (tied spheres > 0), the FE mesh with alpha, stress, displacement
+    parts = meshio.read(out / pvd_files(out / "particles.pvd")[-1][1])
+    assert parts.point_data["alpha"].max() > 0 and parts.point_data["alpha"].min() == 0
+    fe = meshio.read(out / pvd_files(out / "fe.pvd")[-1][1])
+    assert {"displacement", "velocity", "alpha"} <= set(fe.point_data) and "stress" in fe.cell_data
+    resolved = tomllib.loads((out / "case.toml").read_text())
+    assert resolved["coupling"]["multiplier"] == "exact" and resolved["impactor"]["law"] == "hertz"
+
+
+def test_small_core_warns(coupled_run):
+    """The core of this case is too small for the impact: the FE next to it passes f_t and the run says so."""
+    case, out = coupled_run
+    s = json.loads((out / "summary.json").read_text())
+    assert s["coupled"]["coupling"]["overlap_stress_ratio_max"] > 1
+    assert any("enlarge the DE core" in w for w in s["warnings"])
+    assert "enlarge the DE core" in (out / "run.log").read_text()
+
+
+def test_coupled_restart_is_bitwise(coupled_run, tmp_path):
+    """N steps ≡ N/2 steps + --restart for N/2: DE, FE, multiplier work, impactor (contact history) identical."""
+    case, out = coupled_run
+    full = read_checkpoint(out / "checkpoint.npz")
+    n = int(full["step"])
+    dt = float(full["dem/dt"])
+    half = tmp_path / "half"
+    assert main(["run", str(case), "--out", str(half), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
+                 "--set", f"output.interval={6e-5 / 3!r}"]) == 0
+    mid = read_checkpoint(half / "checkpoint.npz")
+    assert int(mid["step"]) == n // 2 and np.any(mid["impactor/fs"] != 0)      # the restart is mid-contact
+    rest = tmp_path / "rest"
+    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
+    end = read_checkpoint(rest / "checkpoint.npz")
+    assert set(end) == set(full)
+    for key in full:
+        if key != "case":
+            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
+
+
+def _bad(tmp_path, capsys, text):
+    case = tmp_path / "case.toml"
+    case.write_text(text)
+    out = tmp_path / "out"
+    rc = main(["run", str(case), "--out", str(out), "--quiet"])
+    err = capsys.readouterr().err
+    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
+    return err
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("position = [0.05, 0.03, 0.0282]", "position = [0.05, 0.03, 0.022]", "impactor.position = [0.05, 0.03, 0.022]"
+                                                                          ": starts inside the target"),
+    ("velocity = [0.0, 0.0, -20.0]", "velocity = [0.0, 0.0, 20.0]", "moves away from the target"),
+    ('hi = [0.005, 1.0, 0.0] }', 'hi = [-0.5, 1.0, 0.0] }', "supports.0.region: box selects no sphere and no node"),
+    ('region = { shape = "box", lo = [0.035, 0.015, 0.0], hi = [0.065, 0.045, 0.02] }',
+     'region = { shape = "box", lo = [-0.1, 0.015, 0.0], hi = [0.2, 0.045, 0.02] }', "lies outside the FE mesh"),
+    ('region = { shape = "box", lo = [0.035, 0.015, 0.0], hi = [0.065, 0.045, 0.02] }', "core_factor = 3.0",
+     "coupling.region: the default DE core (half-width 0.084 m"),
+    ('layers = 1', 'layers = 1\nmultiplier = "lagrange"', 'coupling.multiplier = "lagrange": must be one of'),
+    ('[impactor]\nradius = 0.008\ndensity = 7800.0', '[impactor]\nradius = 0.008\ndensity = 7800.0\nmass = 1.0',
+     "impactor.mass = 1: give either `mass` or `density`, not both"),
+])
+def test_bad_coupled_case(tmp_path, capsys, old, new, message):
+    assert old in COUPLED_CASE
+    err = _bad(tmp_path, capsys, COUPLED_CASE.replace(old, new, 1))
+    assert message in err, err
+
+
+def test_overlap_without_spheres(tmp_path, capsys):
+    """Spheres only inside the core: the overlap has none."""
+    text = COUPLED_CASE.replace('region = { shape = "box", lo = [0.03, 0.01, 0.0], hi = [0.07, 0.05, 0.02] }',
+                                'region = { shape = "box", lo = [0.036, 0.016, 0.0], hi = [0.064, 0.044, 0.02] }')
+    err = _bad(tmp_path, capsys, text)
+    assert "overlap contains no sphere" in err or "no sphere" in err, err
