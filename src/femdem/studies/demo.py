@@ -2,7 +2,7 @@
 
 The case is the coupled model of ``femdem study slab`` (`femdem.studies.slab.demo_case`; the same text as
 ``examples/slab_impact.toml``): a 2.0 x 1.4 x 0.08 m plain-concrete slab simply supported on its short edges, a
-0.72 kg rock (radius 40 mm) at 8 m/s on its centre, spheres in the DE core under the impact and the overlap,
+0.72 kg rock (radius 40 mm) at 5 m/s on its centre, spheres in the DE core under the impact and the overlap,
 hex8 elements elsewhere, 1.5 ms. It runs like ``femdem run`` (progress bar, case.toml, history.csv, ParaView
 series, summary.json) into ``./femdem-demo/``, and adds ``damage.png`` (broken links on the back face and on a
 cut through the impact axis) and ``displacement.png`` (the monitored points and the impactor).
