@@ -294,25 +294,30 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
     n_steps = int(np.ceil(max(t_m.values()) / dt)) + 1
     every = max(1, n_steps // 120)
     k_c = round(t_c / dt)
-    record = set(range(0, n_steps, every)) | {round(t_m[n] / dt) for n in layers} | {k_c}
+    # the main pulse alone: the same rule at each overlap's own width (earlier for narrower overlaps)
+    t_e = {n: (bar.L_de + 2 * n * bar.h + bar.c * T + 2 * bar.h) / bar.c for n in layers}
+    record = (set(range(0, n_steps, every)) | {round(t_m[n] / dt) for n in layers} | {k_c}
+              | {round(t_e[n] / dt) for n in layers})
     ref_model, ref, e_inc = run_reference(bar, dt, T, n_steps, record)
     Kp = _probe_stiffness(bar, ref_model)
     mass6 = np.concatenate([np.repeat(ref_model.particle_mass[bar.probe, None], 3, axis=1),
                             np.repeat(ref_model.particle_inertia[bar.probe, None], 3, axis=1)], axis=1).reshape(-1)
-    refl, loss = {m: {} for m in methods}, {m: {} for m in methods}
+    refl, loss, early = {m: {} for m in methods}, {m: {} for m in methods}, {m: {} for m in methods}
     for n in layers:
-        k_m = round(t_m[n] / dt)
+        k_m, k_e = round(t_m[n] / dt), round(t_e[n] / dt)
         for m in methods:
             model = bar.coupled(n, m, dt=dt)
             snaps, energy = run_coupled(bar, model, T, k_m + 1, record)
             refl[m][n] = _diff_energy(Kp, mass6, snaps[k_m], ref[k_m]) / e_inc
+            early[m][n] = _diff_energy(Kp, mass6, snaps[k_e], ref[k_e]) / e_inc
             loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
             for k in sorted(snaps):
                 hist_rows.append((label, bar.opts["seed"], n, METHODS.index(m) if m in METHODS else -1, k * dt,
                                   _diff_energy(Kp, mass6, snaps[k], ref[k]) / e_inc))
     info = {"dt": dt, "pulse_duration": T, "steps": n_steps, "incident_energy": e_inc,
             "measure_time": {str(n): t_m[n] for n in layers},
-            "trailing_energy_fraction": _diff_energy(Kp, mass6, ref[k_c], ref[-1]) / e_inc}
+            "trailing_energy_fraction": _diff_energy(Kp, mass6, ref[k_c], ref[-1]) / e_inc,
+            "early_time": {str(n): t_e[n] for n in layers}, "early_reflected": early}
     return refl, loss, info
 
 
@@ -340,10 +345,13 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     low_refl, low_loss, low_per = packing_runs(opts, layers, METHODS, opts["low_pulse"], "low", rows)
     bar, info, low_info = per[0][0], per[0][3], low_per[0][3]
     att = attenuation(refl, METHODS, layers)
+    early = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in per])) for n in layers} for m in METHODS}
     table = lambda d, methods: {m: {str(n): d[m][n] for n in layers} for m in methods}
     per_packing = {str(p[0].opts["seed"]): {"attenuation_percent": attenuation(p[1], METHODS, layers),
                                             "reflected_fraction": table(p[1], METHODS),
                                             "low_frequency_loss_percent": table(q[2], METHODS),
+                                            "early_attenuation_percent": attenuation(p[3]["early_reflected"],
+                                                                                     METHODS, layers),
                                             "trailing_energy_fraction": p[3]["trailing_energy_fraction"]}
                    for p, q in zip(per, low_per)}
     summary = {
@@ -353,6 +361,9 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         "low_frequency_reflected_fraction": table(low_refl, METHODS),
         "translations_only_reflected_fraction": {str(n): refl["exact_translations"][n] for n in layers},
         "high_frequency_loss_percent": table(loss, refl),
+        # the main pulse only: R at each overlap's own t_e = (L_de + 2 n h + c T + 2 h) / c
+        "early_reflected_fraction": table(early, METHODS),
+        "early_attenuation_percent": attenuation(early, METHODS, layers),
         "seed_attenuation_percent": SEED_TABLE,
         "attenuation_spread_percent": {m: {str(n): float(np.std([v["attenuation_percent"][m][str(n)]
                                                                 for v in per_packing.values()]))
@@ -382,7 +393,9 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
                 sens[label] = {"skipped": str(exc)}
                 continue
             r_s, _, p_s = packing_runs(o, n_s, METHODS, o["pulse"], label, [])
+            e_s = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in p_s])) for n in n_s} for m in METHODS}
             sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
+                           "early_attenuation_percent": attenuation(e_s, METHODS, n_s),
                            "trailing_energy_fraction": float(np.mean([p[3]["trailing_energy_fraction"] for p in p_s])),
                            "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS},
                            "attenuation_spread_percent": {
@@ -430,6 +443,15 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
             s = f" (seed {seed} %)" if seed is not None else ""
             cells.append(f"{att[m][str(n)]:.1f} +- {spread[m][str(n)]:.1f} %{s}, R = {refl[m][str(n)]:.2e}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
+    lines.append("")
+    lines.append("main pulse only (R at each overlap's own t_e, before the trailing waves dominate):")
+    lines.append("")
+    lines.append("| method | " + " | ".join(f"n = {n}" for n in layers) + " |")
+    lines.append("|---|" + "---|" * len(layers))
+    for m in METHODS:
+        lines.append(f"| {m} | " + " | ".join(f"{summary['early_attenuation_percent'][m][str(n)]:.1f} %, R = "
+                                               f"{summary['early_reflected_fraction'][m][str(n)]:.2e}"
+                                               for n in layers) + " |")
     lines.append("")
     lines.append("| method (long pulse) | " + " | ".join(f"loss n = {n}" for n in layers) + " |")
     lines.append("|---|" + "---|" * len(layers))
