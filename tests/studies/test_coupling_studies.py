@@ -61,9 +61,12 @@ def test_rotation_quick(tmp_path):
 def test_reflection_quick(tmp_path):
     s, out = _study(tmp_path, "reflection")
     att, refl = s["attenuation_percent"], s["reflected_fraction"]
-    # one measuring time for every overlap width and variant
-    times = s["protocol"]["high"]["measure_time"]
-    assert times["0"] == times["3"]
+    # one measuring time for every overlap width and variant; the main-pulse measure reads each overlap at its
+    # own (earlier) time, the same as t_m for the widest
+    times, early = s["protocol"]["high"]["measure_time"], s["protocol"]["high"]["early_time"]
+    assert times["0"] == times["3"] == early["3"] > early["0"]
+    assert s["early_attenuation_percent"]["relaxed_diagonal"]["3"] == att["relaxed_diagonal"]["3"]
+    assert s["early_reflected_fraction"]["exact"]["0"] < refl["exact"]["0"]
     # n = 0 (spheres tied to the FE face): the four variants coincide to within 1 %
     for m in att:
         assert abs(att[m]["0"]) < 1.0
