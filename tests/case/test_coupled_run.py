@@ -6,12 +6,12 @@ import tomllib
 import meshio
 import numpy as np
 import pytest
-
 from case_texts import COUPLED_CASE
+from test_run import pvd_files
+
 from femdem.cli import main
 from femdem.io.checkpoint import read_checkpoint
 from femdem.io.history import read_history
-from test_run import pvd_files
 
 
 @pytest.fixture(scope="module")
@@ -25,7 +25,7 @@ def coupled_run(tmp_path_factory):
 
 
 def test_coupled_outputs(coupled_run):
-    case, out = coupled_run
+    _, out = coupled_run
     s = json.loads((out / "summary.json").read_text())
     cp = s["coupled"]
     assert cp["coupling"]["coupled_spheres"] > 0 and cp["coupling"]["layers"] == 1
@@ -53,7 +53,7 @@ def test_coupled_outputs(coupled_run):
 
 def test_small_core_warns(coupled_run):
     """The core of this case is too small for the impact: the FE next to it passes f_t and the run says so."""
-    case, out = coupled_run
+    _, out = coupled_run
     s = json.loads((out / "summary.json").read_text())
     assert s["coupled"]["coupling"]["overlap_stress_ratio_max"] > 1
     assert any("enlarge the DE core" in w for w in s["warnings"])
@@ -92,8 +92,8 @@ def _bad(tmp_path, capsys, text):
 
 
 @pytest.mark.parametrize("old, new, message", [
-    ("position = [0.05, 0.03, 0.0282]", "position = [0.05, 0.03, 0.022]", "impactor.position = [0.05, 0.03, 0.022]"
-                                                                          ": starts inside the target"),
+    ("position = [0.05, 0.03, 0.0282]", "position = [0.05, 0.03, 0.022]",
+     "impactor.position = [0.05, 0.03, 0.022]: starts inside the target"),
     ("velocity = [0.0, 0.0, -20.0]", "velocity = [0.0, 0.0, 20.0]", "moves away from the target"),
     ('hi = [0.005, 1.0, 0.0] }', 'hi = [-0.5, 1.0, 0.0] }', "supports.0.region: box selects no sphere and no node"),
     ('region = { shape = "box", lo = [0.035, 0.015, 0.0], hi = [0.065, 0.045, 0.02] }',

@@ -89,7 +89,12 @@ def _held_sets(loaded: LoadedCase, which: str, points: np.ndarray, what: str, *,
 
 def dem_params(loaded: LoadedCase):
     """HentzParams and concrete density: built-in calibration < `dem.params` file < keys in the case."""
-    from femdem.materials.params_file import DEM_KEYS, params_from_dict, params_to_dict, read_params
+    from femdem.materials.params_file import (
+        DEM_KEYS,
+        params_from_dict,
+        params_to_dict,
+        read_params,
+    )
     from femdem.studies.uniaxial import DEFAULT_DENSITY, DEFAULT_PARAMS
 
     dem = loaded.case.dem
@@ -336,7 +341,7 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                              velocities=velocities, pressures=pressures, damping=damping)
     except InputError as exc:
         raise InputError(f"{src}: {exc}") from None
-    kw = dict(multiplier=cs.multiplier, relaxation=cs.relaxation, rotations=cs.rotations)
+    kw = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations}
     try:
         model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
         dt_crit = min(model.dt_fe, model.dt_de)

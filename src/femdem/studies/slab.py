@@ -136,8 +136,8 @@ def _run(case: dict, folder: Path, name: str, header: str) -> dict:
 def slab_study(outdir: Path, opts: dict) -> dict:
     from femdem.dem.packing import pack_region
     from femdem.dem.regions import Box
-    from femdem.io.packing_file import write_packing
     from femdem.io.output import write_summary
+    from femdem.io.packing_file import write_packing
 
     outdir.mkdir(parents=True, exist_ok=True)
     L, W, T = opts["length"], opts["width"], opts["thickness"]
@@ -154,7 +154,7 @@ def slab_study(outdir: Path, opts: dict) -> dict:
         runs[kind] = _run(slab_case(opts, kind, packing="packing.txt"), outdir, kind,
                           header=f"femdem study slab: the {kind} model")
     summary = compare(outdir, runs, opts)
-    summary["spheres_total"] = int(len(pk.particle_radius))
+    summary["spheres_total"] = len(pk.particle_radius)
     write_summary(outdir, summary)
     return summary
 
@@ -268,7 +268,7 @@ def plot_damage(path: Path, runs, opts) -> None:
     n = len(runs)
     fig, axes = plt.subplots(2, n, figsize=(6 * n, 7.5), squeeze=False, gridspec_kw={"height_ratios": [3, 1]})
     for col, (label, folder) in enumerate(runs):
-        x0, dmg, rad = last_particles(folder)
+        x0, dmg, _ = last_particles(folder)
         back = x0[:, 2] < 1.5 * r
         cut = np.abs(x0[:, 1] - 0.5 * W) < 1.5 * r
         ax = axes[0, col]
