@@ -5,7 +5,8 @@
 1. STREAM triad ``a = b + s c`` on three 256 MiB float64 arrays (>> the 32 MiB L3): Numba with 1..T threads
    and NumPy (one thread, two passes, so counted as 40 B per element). GB/s = 1e9 B/s, STREAM counting
    (24 B per element: two reads, one write; write-allocate not counted).
-2. Each kernel of the DEM step on the packing, timed alone (best of --repeats), with the bytes it must move
+2. Each kernel of the DEM step on the packing (the link forces; the fused per-particle pass of force sums,
+   leapfrog and Verlet check), timed alone (best of --repeats), with the bytes it must move
    counted from its source (`femdem.bench.dem.bytes_per_interaction_step`): achieved GB/s and the ratio of its
    time to the time the triad bandwidth needs for those bytes (1 = at the bound).
 """
@@ -37,10 +38,9 @@ def best_of(f, repeats: int, inner: int = 1) -> float:
 def main(argv=None) -> int:
     import numba
 
-    from femdem.bench.dem import _make_solver, triad_bandwidth
-    from femdem.dem.contacts import max_displacement_sq
-    from femdem.dem.forces import gather_forces
-    from femdem.dem.integrate import leapfrog
+    from femdem.bench.dem import _make_solver, bytes_per_interaction_step, triad_bandwidth
+    from femdem.dem.integrate import gather_leapfrog
+    from femdem.dem.simulation import _NONE3
     from femdem.io.packing_file import read_packing
 
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -78,27 +78,20 @@ def main(argv=None) -> int:
                         m.link_weight, st.link_state, st.link_kappa, st.link_slip, st.link_fs, st.link_normal,
                         st.link_mr, s._link_force, s._link_cross)
 
-    def gather():
-        gather_forces(m.particle_link_start, m.particle_link_entry, s._link_force, s._link_cross, st.link_mr,
-                      m.link_weight, m.particle_radius, s.force, s.torque)
+    def particles():   # dt = 0: the same memory traffic, the state does not move
+        c = s.contacts
+        gather_leapfrog(m.particle_link_start, m.particle_link_entry, s._link_force, s._link_cross, st.link_mr,
+                        m.link_weight, c.start, c.entry, c.force, c.cross, _NONE3, c.weight, False,
+                        m.particle_radius, s.external_force, m.particle_mass, m.particle_inertia, 0.0, s.fixed,
+                        s.v_fixed, 0.0, st.particle_x, st.particle_v, st.particle_omega, st.particle_theta,
+                        c.x_build, s.force, s.torque, s._disp_sq)
+        s._disp_sq.max(initial=0.0)
 
-    def integrate():   # dt = 0: the same memory traffic, the state does not move
-        leapfrog(m.particle_mass, m.particle_inertia, s.force, s.torque, 0.0, s.fixed, s.v_fixed, 0.0,
-                 st.particle_x, st.particle_v, st.particle_omega, st.particle_theta)
-
-    def verlet():
-        max_displacement_sq(st.particle_x, s.contacts.x_build)
-
-    def reset():
-        s.force[:] = s.external_force
-        s.torque[:] = 0.0
-
+    cost = bytes_per_interaction_step(n_p, n_l)
+    link_b = 129 + 104
     kernels = {   # name: (function, bytes per call) -- counts as in bytes_per_interaction_step
-        "interaction_forces": (links, 233 * n_l),
-        "gather_forces": (gather, 112 * n_l + 112 * n_p),
-        "leapfrog": (integrate, 283 * n_p),
-        "max_displacement_sq": (verlet, 56 * n_p),
-        "reset": (reset, 72 * n_p),
+        "interaction_forces": (links, link_b * n_l),
+        "gather_leapfrog": (particles, (cost["per_link"] - link_b) * n_l + cost["per_sphere"] * n_p),
     }
     rows = {}
     total_t = total_b = 0.0

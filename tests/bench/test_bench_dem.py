@@ -86,8 +86,8 @@ def test_memory_held_meets_the_goal(capsys, pack):
 
 def test_byte_count_of_a_link_step():
     cost = bytes_per_interaction_step(1000, 7000)
-    assert cost["per_link"] == 345 and cost["per_sphere"] == 523
-    np.testing.assert_allclose(cost["per_link_step"], 345 + 523 / 7.0)
+    assert cost["per_link"] == 345 and cost["per_sphere"] == 363
+    np.testing.assert_allclose(cost["per_link_step"], 345 + 363 / 7.0)
 
 
 @pytest.mark.parametrize("args, message", [

@@ -108,3 +108,39 @@ def test_links_by_interaction_range_on_a_lattice():
     assert len(pairs) == 1440
     assert_allclose(np.unique(np.round(dist / 0.02, 9)), [1.0, math.sqrt(2.0)])
     assert_allclose(mean_coordination(len(x), len(pairs)), 2 * 1440 / 216)
+
+
+def test_fused_step_gives_the_same_numbers_as_its_three_parts():
+    """`step` (fused gather + leapfrog + Verlet check) and `compute_forces`, `advance`, `update_contacts` in
+    sequence leave bitwise the same state, forces and contact set: links breaking, new contacts, damping,
+    prescribed velocities, external forces and the moment transfer all on."""
+    rng = np.random.default_rng(7)
+    g = np.arange(5) * 0.02
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.normal(0, 5e-4, (125, 3))
+    p = HentzParams(young_de=3e10, stiffness_ratio=0.25, tensile_strength=2e6, cohesion=2e6, gamma=1.02,
+                    rolling_stiffness=0.3)
+    model = build_model(x, np.full(125, 0.0102), p, density=2500.0)
+    solvers = [DEMSolver(model, damping=0.2, contact_skin=0.05) for _ in range(2)]
+    v0 = rng.normal(0, 2.0, (125, 3))
+    w0 = rng.normal(0, 200.0, (125, 3))
+    for s in solvers:
+        s.state.particle_v[:] = v0
+        s.state.particle_omega[:] = w0
+        s.fixed[:5, 0] = True
+        s.v_fixed[:5, 0] = 0.5
+        s.external_force[10:20, 2] = 50.0
+    fused, parts = solvers
+    rebuilds = 0
+    for _ in range(300):
+        before = fused.contacts
+        fused.step()
+        rebuilds += fused.contacts is not before
+        parts.compute_forces()
+        parts.advance()
+        parts.update_contacts()
+    assert np.any(fused.state.link_state != 0) and rebuilds > 0 and fused.contacts.n > 0
+    for name, a in vars(fused.state).items():
+        assert np.array_equal(a, getattr(parts.state, name)), name
+    assert np.array_equal(fused.force, parts.force) and np.array_equal(fused.torque, parts.torque)
+    assert np.array_equal(fused.contacts.pairs, parts.contacts.pairs)
+    assert np.array_equal(fused.contacts.fs, parts.contacts.fs)

@@ -148,3 +148,85 @@ def test_parameter_validation():
         HentzParams(young_de=1e10, stiffness_ratio=0.2, tensile_strength=1e6, cohesion=1e6, gamma=0.8)
     with pytest.raises(InputError, match="young_de"):
         HentzParams(young_de=-1.0, stiffness_ratio=0.2, tensile_strength=1e6, cohesion=1e6)
+
+
+def _law_in_python(l, m, s, p, dt, fs, normal, kappa, slip, state):
+    """Interaction l of the link kernel written out in plain Python floats with the law's own functions
+    (`normal_force`, `cohesion_force`) and no fast path: the oracle of `test_kernel_is_the_law_bit_for_bit`.
+    Returns (fn, (r0, r1, r2), kappa, slip, state) after the step."""
+    from femdem.dem.laws.hentz import cohesion_force
+
+    a, b = m.link_pairs[l]
+    x, v, w, rad = s.particle_x, s.particle_v, s.particle_omega, m.particle_radius
+    dx = [float(x[b, k] - x[a, k]) for k in range(3)]
+    dist = math.sqrt(dx[0] * dx[0] + dx[1] * dx[1] + dx[2] * dx[2])
+    n = [dx[k] / dist for k in range(3)]
+    ra, rb = float(rad[a]), float(rad[b])
+    la = dist * ra / (ra + rb)
+    lb = dist - la
+    o = normal[l]
+    ax = [o[1] * n[2] - o[2] * n[1], o[2] * n[0] - o[0] * n[2], o[0] * n[1] - o[1] * n[0]]
+    tw = 0.5 * dt * (n[0] * (w[a, 0] + w[b, 0]) + n[1] * (w[a, 1] + w[b, 1]) + n[2] * (w[a, 2] + w[b, 2]))
+    ax = [ax[k] + tw * n[k] for k in range(3)]
+    f = fs[l]
+    r = [f[0] - (f[1] * ax[2] - f[2] * ax[1]), f[1] - (f[2] * ax[0] - f[0] * ax[2]),
+         f[2] - (f[0] * ax[1] - f[1] * ax[0])]
+    i, j = (1, 2, 0), (2, 0, 1)
+    rel = [(v[b, k] - lb * (w[b, i[k]] * n[j[k]] - w[b, j[k]] * n[i[k]]))
+           - (v[a, k] + la * (w[a, i[k]] * n[j[k]] - w[a, j[k]] * n[i[k]])) for k in range(3)]
+    wn = rel[0] * n[0] + rel[1] * n[1] + rel[2] * n[2]
+    ks = float(m.link_ks[l])
+    r = [r[k] + ks * dt * (rel[k] - wn * n[k]) for k in range(3)]
+    rn = r[0] * n[0] + r[1] * n[1] + r[2] * n[2]
+    r = [r[k] - rn * n[k] for k in range(3)]
+    kap, slp, st = float(kappa[l]), float(slip[l]), int(state[l])
+    assert st == INTACT
+    fn, kap, damage, broken = normal_force.py_func(dist - float(m.link_d0[l]), float(m.link_kn[l]),
+                                                   float(m.link_fn_max[l]), p.softening, kap)
+    coh0 = float(m.link_coh0[l])
+    slip_f = p.softening * coh0 / ks
+    fs_max = cohesion_force.py_func(coh0, damage, slp, slip_f) + math.tan(p.friction_angle) * max(0.0, -fn)
+    mag = math.sqrt(r[0] * r[0] + r[1] * r[1] + r[2] * r[2])
+    if mag > fs_max:
+        slp += (mag - fs_max) / ks
+        r = [r[k] * (fs_max / mag) for k in range(3)]
+    if broken or cohesion_force.py_func(coh0, damage, slp, slip_f) <= 0.0:
+        st = BROKEN
+    return fn, r, kap, slp, st
+
+
+@pytest.mark.parametrize("amplitude", [0.02, 0.3, 0.6, 1.0])
+def test_kernel_is_the_law_bit_for_bit(amplitude):
+    """The link kernel (with its elastic fast path) gives exactly the numbers of the law written out with
+    `normal_force` and `cohesion_force`, link by link: elastic links (fast path), and links loaded into
+    softening, slip and rupture (full law), from a strained, partly damaged state."""
+    rng = np.random.default_rng(11)
+    g = np.arange(4) * 0.02
+    x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.normal(0, 5e-4, (64, 3))
+    p = HentzParams(young_de=3e10, stiffness_ratio=0.25, tensile_strength=2e6, cohesion=2e6, gamma=1.6)
+    model = build_model(x, np.full(64, 0.01), p, density=2500.0)
+    solver = DEMSolver(model, contacts=False)
+    s = solver.state
+    for _ in range(3):                           # a history: kappa, slip and damage where the amplitude is large
+        s.particle_v[:] = rng.normal(0, amplitude, (64, 3))
+        s.particle_omega[:] = rng.normal(0, 100.0 * amplitude, (64, 3))
+        solver.run(20)
+    s.particle_v[:] = rng.normal(0, amplitude, (64, 3))
+    s.particle_omega[:] = rng.normal(0, 100.0 * amplitude, (64, 3))
+    before = {k: getattr(s, k).copy() for k in ("link_fs", "link_normal", "link_kappa", "link_slip", "link_state")}
+    solver.link_forces()
+    intact = np.flatnonzero(before["link_state"] == INTACT)
+    assert len(intact) > 0
+    elastic = 0
+    for l in intact:
+        fn, r, kap, slp, st = _law_in_python(l, model, s, p, solver.dt, before["link_fs"], before["link_normal"],
+                                             before["link_kappa"], before["link_slip"], before["link_state"])
+        assert (kap, slp, st) == (s.link_kappa[l], s.link_slip[l], s.link_state[l])
+        assert r == list(s.link_fs[l])
+        n = s.link_normal[l]
+        assert list(solver.link_force[l]) == [fn * n[k] + r[k] for k in range(3)]
+        elastic += before["link_slip"][l] == 0.0 and slp == 0.0 and kap * model.link_kn[l] <= model.link_fn_max[l]
+    if amplitude == 0.02:
+        assert elastic == len(intact)            # every link on the fast path
+    else:
+        assert elastic < len(intact)             # some links through the full law

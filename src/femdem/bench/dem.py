@@ -3,8 +3,8 @@
 The packing is read, cohesive links are created with the interaction range gamma, and the spheres get a
 small non-uniform velocity field (a seeded random velocity and spin per sphere, see `strain_field`) so that
 every link is strained in tension/compression, shear and twist from the first step. The timed loop is
-`femdem.dem.simulation.DEMSolver.step` (link forces, contact forces, gather, leapfrog, Verlet-list check and
-rebuilds), in ``--repeats`` batches of ``--steps`` steps; the best batch is reported (the least disturbed by
+`femdem.dem.simulation.DEMSolver.step` (link forces, contact forces, the fused gather + leapfrog + Verlet-list
+check, rebuilds), in ``--repeats`` batches of ``--steps`` steps; the best batch is reported (the least disturbed by
 other load on the machine) together with the median. Numba compilation (or loading from its cache) is done
 first on a small model cut from the same packing and reported apart (``compile_seconds``), and so are the
 link creation (cell-list neighbour search, ``link_search_seconds``) and one breakdown batch that times each
@@ -147,24 +147,27 @@ def _checksum(solver) -> str:
 
 
 def _breakdown(solver, steps: int) -> dict:
-    """Seconds spent in each term of `DEMSolver.step` over `steps` steps (same order as step())."""
-    t = {"links": 0.0, "contacts": 0.0, "integrate": 0.0, "contact_detection": 0.0}
+    """Seconds spent in each part of `DEMSolver.step` over `steps` steps (the parts step() runs, in order):
+    ``links`` the link-force kernel, ``contacts`` the contact-force kernel, ``gather_integrate`` the fused
+    per-particle pass (force and moment sums, leapfrog, displacement since the Verlet build),
+    ``contact_detection`` the staleness check and the rebuilds."""
+    t = {"links": 0.0, "contacts": 0.0, "gather_integrate": 0.0, "contact_detection": 0.0}
     clock = time.perf_counter
     for _ in range(steps):
         t0 = clock()
-        solver.force[:] = solver.external_force
-        solver.torque[:] = 0.0
-        solver.link_forces()
+        solver._link_interactions()
         t1 = clock()
-        solver.contact_forces()
+        if solver.contacts.n:
+            solver._contact_interactions()
+        solver._check_status()
         t2 = clock()
-        solver.advance()
+        solver._step_particles()
         t3 = clock()
-        solver.update_contacts()
+        solver._step_contacts()
         t4 = clock()
         t["links"] += t1 - t0
         t["contacts"] += t2 - t1
-        t["integrate"] += t3 - t2
+        t["gather_integrate"] += t3 - t2
         t["contact_detection"] += t4 - t3
     return t
 
@@ -176,14 +179,15 @@ def bytes_per_interaction_step(n_particles: int, n_links: int) -> dict:
 
     interaction_forces, per link: read pairs 16, d0 kn ks fn_max coh0 weight 48, state 1, kappa slip 16,
     fs normal 48 = 129 B; write kappa 8, fs normal 48, out_force out_cross 48 = 104 B (+48 B write-allocate).
-    gather_forces, per link: two CSR entries 16 and the link's force and cross vectors read from each side
-    2 x 48 = 112 B. Per sphere: step reset (force, torque, external) 72, gather (start, radius, force and
-    torque read and written) 112, leapfrog (mass, inertia, force, torque, fixed, v_fixed, x v omega theta
-    read and written) 283, Verlet check (x, x_build, scratch) 56 = 523 B.
+    gather_leapfrog, per link: two CSR entries 16 and the link's force and cross vectors read from each side
+    2 x 48 = 112 B. Per sphere (the same fused pass): start, radius 16, external force 24, mass, inertia 16,
+    fixed 3, v_fixed 24, x v omega theta read and written 192, x_build 24, force and torque written 48,
+    squared displacement written and read for its maximum 16 = 363 B (523 B before the gather, the leapfrog
+    and the Verlet check were fused: reset 72, gather 112, leapfrog 283, check 56).
     """
     per_link = 129 + 104 + 112
     per_link_wa = per_link + 48
-    per_sphere = 72 + 112 + 283 + 56
+    per_sphere = 16 + 24 + 16 + 3 + 24 + 192 + 24 + 48 + 16
     m = max(n_links, 1)
     return {"per_link": per_link, "per_sphere": per_sphere,
             "per_link_step": per_link + per_sphere * n_particles / m,

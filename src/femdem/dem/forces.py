@@ -86,11 +86,23 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
         r1 -= rn * n1
         r2 -= rn * n2
         un = dist - d0[l]
-        if state[l] == INTACT:
-            fn, kappa[l], damage, broken = normal_force(un, kn[l], fn_max[l], zeta, kappa[l])
+        mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        kap = kappa[l]
+        u_el = fn_max[l] / kn[l]
+        fn = kn[l] * un
+        fs_max = coh0[l] + tan_i * max(0.0, -fn)
+        # elastic fast path (most links of a run, every link of the benchmark): an undamaged link without slip
+        # that stays within the elastic limit U_el and inside the intact Mohr-Coulomb cap. There the law reduces
+        # to F_n = K_n U_n, damage 0, cohesion C_0 S_int, no slip, no rupture, and kappa is the only history that
+        # moves: the same numbers as the full law below, without its branches (`&` keeps this test branch-free,
+        # so the random tension/compression and loading/unloading of the links cost no mispredicted branches).
+        if ((state[l] == INTACT) & (un <= u_el) & (kap <= u_el) & (slip[l] == 0.0) & (coh0[l] > 0.0)
+                & (mag <= fs_max)):
+            kappa[l] = un if (un >= kap) & (un > 0.0) else kap
+        elif state[l] == INTACT:
+            fn, kappa[l], damage, broken = normal_force(un, kn[l], fn_max[l], zeta, kap)
             slip_f = slip_ratio * coh0[l] / ks[l] if ks[l] > 0.0 else 1.0
             fs_max = cohesion_force(coh0[l], damage, slip[l], slip_f) + tan_i * max(0.0, -fn)
-            mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
             if mag > fs_max:
                 if ks[l] > 0.0:
                     slip[l] += (mag - fs_max) / ks[l]
@@ -110,7 +122,6 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
             else:
                 fn = kn[l] * (dist - d_c)
                 fs_max = -tan_c * fn
-                mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
                 if mag > fs_max:
                     scale = fs_max / mag
                     r0 *= scale
@@ -150,6 +161,41 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
         out_cross[l, 2] = arm * (n0 * f1 - n1 * f0)
 
 
+@njit(cache=True, inline="always")
+def particle_sum(p, start, entry, link_force, link_cross, link_moment, link_weight, rp):
+    """Force and moment of particle p (radius rp) from its interactions, summed in CSR order.
+
+    Returns (f0, f1, f2, t0, t1, t2); the sum order is fixed by the CSR index, not by the thread count.
+    """
+    rolling = link_moment.shape[0] > 0
+    f0 = 0.0
+    f1 = 0.0
+    f2 = 0.0
+    t0 = 0.0
+    t1 = 0.0
+    t2 = 0.0
+    for s in range(start[p], start[p + 1]):
+        e = entry[s]
+        l = e >> 1
+        if e & 1 == 0:
+            f0 += link_force[l, 0]
+            f1 += link_force[l, 1]
+            f2 += link_force[l, 2]
+        else:
+            f0 -= link_force[l, 0]
+            f1 -= link_force[l, 1]
+            f2 -= link_force[l, 2]
+        t0 += rp * link_cross[l, 0]
+        t1 += rp * link_cross[l, 1]
+        t2 += rp * link_cross[l, 2]
+        if rolling:
+            w = link_weight[l] if e & 1 == 0 else -link_weight[l]
+            t0 += w * link_moment[l, 0]
+            t1 += w * link_moment[l, 1]
+            t2 += w * link_moment[l, 2]
+    return f0, f1, f2, t0, t1, t2
+
+
 @njit(parallel=True, cache=True)
 def gather_forces(start, entry, link_force, link_cross, link_moment, link_weight, radius, force, torque):
     """Add per-interaction forces/moments to particles (force += ..., torque += ...), CSR order.
@@ -157,34 +203,9 @@ def gather_forces(start, entry, link_force, link_cross, link_moment, link_weight
     link_moment : (m, 3) transferred moment on a (b gets the opposite), weighted by link_weight; empty when off
     """
     n = start.shape[0] - 1
-    rolling = link_moment.shape[0] > 0
     for p in prange(n):
-        f0 = 0.0
-        f1 = 0.0
-        f2 = 0.0
-        t0 = 0.0
-        t1 = 0.0
-        t2 = 0.0
-        rp = radius[p]
-        for s in range(start[p], start[p + 1]):
-            e = entry[s]
-            l = e >> 1
-            if e & 1 == 0:
-                f0 += link_force[l, 0]
-                f1 += link_force[l, 1]
-                f2 += link_force[l, 2]
-            else:
-                f0 -= link_force[l, 0]
-                f1 -= link_force[l, 1]
-                f2 -= link_force[l, 2]
-            t0 += rp * link_cross[l, 0]
-            t1 += rp * link_cross[l, 1]
-            t2 += rp * link_cross[l, 2]
-            if rolling:
-                w = link_weight[l] if e & 1 == 0 else -link_weight[l]
-                t0 += w * link_moment[l, 0]
-                t1 += w * link_moment[l, 1]
-                t2 += w * link_moment[l, 2]
+        f0, f1, f2, t0, t1, t2 = particle_sum(p, start, entry, link_force, link_cross, link_moment, link_weight,
+                                              radius[p])
         force[p, 0] += f0
         force[p, 1] += f1
         force[p, 2] += f2

@@ -13,6 +13,29 @@ from __future__ import annotations
 
 from numba import njit, prange
 
+from femdem.dem.forces import particle_sum
+
+
+@njit(cache=True, inline="always")
+def _advance_dof(i, k, f, t, inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega, theta):
+    """Leapfrog of translation and rotation component k of particle i under force f and moment t."""
+    if damping > 0.0:
+        if f * v[i, k] > 0.0:
+            f *= 1.0 - damping
+        elif f * v[i, k] < 0.0:
+            f *= 1.0 + damping
+        if t * omega[i, k] > 0.0:
+            t *= 1.0 - damping
+        elif t * omega[i, k] < 0.0:
+            t *= 1.0 + damping
+    if fixed[i, k]:
+        v[i, k] = v_fixed[i, k]
+    else:
+        v[i, k] += dt * f * inv_m
+    x[i, k] += dt * v[i, k]
+    omega[i, k] += dt * t * inv_i
+    theta[i, k] += dt * omega[i, k]
+
 
 @njit(parallel=True, cache=True)
 def leapfrog(mass, inertia, force, torque, damping, fixed, v_fixed, dt, x, v, omega, theta):
@@ -25,21 +48,51 @@ def leapfrog(mass, inertia, force, torque, damping, fixed, v_fixed, dt, x, v, om
         inv_m = 1.0 / mass[i]
         inv_i = 1.0 / inertia[i]
         for k in range(3):
-            f = force[i, k]
-            t = torque[i, k]
-            if damping > 0.0:
-                if f * v[i, k] > 0.0:
-                    f *= 1.0 - damping
-                elif f * v[i, k] < 0.0:
-                    f *= 1.0 + damping
-                if t * omega[i, k] > 0.0:
-                    t *= 1.0 - damping
-                elif t * omega[i, k] < 0.0:
-                    t *= 1.0 + damping
-            if fixed[i, k]:
-                v[i, k] = v_fixed[i, k]
-            else:
-                v[i, k] += dt * f * inv_m
-            x[i, k] += dt * v[i, k]
-            omega[i, k] += dt * t * inv_i
-            theta[i, k] += dt * omega[i, k]
+            _advance_dof(i, k, force[i, k], torque[i, k], inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega,
+                         theta)
+
+
+@njit(parallel=True, cache=True)
+def gather_leapfrog(start, entry, link_force, link_cross, link_moment, link_weight,
+                    c_start, c_entry, c_force, c_cross, c_moment, c_weight, with_contacts,
+                    radius, external, mass, inertia, damping, fixed, v_fixed, dt,
+                    x, v, omega, theta, x_ref, force, torque, disp_sq):
+    """`gather_forces` of the links (and of the contacts when `with_contacts`) onto ``external``, then
+    `leapfrog`, then the squared displacement since ``x_ref`` (the Verlet-list check), in one pass per particle.
+
+    The numbers are those of the three kernels in sequence (force = (external + links) + contacts, summed in
+    CSR order; torque = 0 + links + contacts), so `femdem.dem.simulation.DEMSolver.step` gives the same state as
+    `compute_forces`, `advance` and `update_contacts`; it reads and writes each particle's rows once instead of
+    three to four times. ``force`` and ``torque`` (n, 3) receive the total force and moment at t, as
+    `compute_forces` leaves them; ``disp_sq`` (n,) receives |x(t + dt) - x_ref|^2.
+    """
+    n = x.shape[0]
+    for p in prange(n):
+        rp = radius[p]
+        f0, f1, f2, t0, t1, t2 = particle_sum(p, start, entry, link_force, link_cross, link_moment, link_weight, rp)
+        g0 = external[p, 0] + f0
+        g1 = external[p, 1] + f1
+        g2 = external[p, 2] + f2
+        h0 = 0.0 + t0
+        h1 = 0.0 + t1
+        h2 = 0.0 + t2
+        if with_contacts:
+            f0, f1, f2, t0, t1, t2 = particle_sum(p, c_start, c_entry, c_force, c_cross, c_moment, c_weight, rp)
+            g0 += f0
+            g1 += f1
+            g2 += f2
+            h0 += t0
+            h1 += t1
+            h2 += t2
+        force[p, 0] = g0
+        force[p, 1] = g1
+        force[p, 2] = g2
+        torque[p, 0] = h0
+        torque[p, 1] = h1
+        torque[p, 2] = h2
+        inv_m = 1.0 / mass[p]
+        inv_i = 1.0 / inertia[p]
+        _advance_dof(p, 0, g0, h0, inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega, theta)
+        _advance_dof(p, 1, g1, h1, inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega, theta)
+        _advance_dof(p, 2, g2, h2, inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega, theta)
+        disp_sq[p] = (x[p, 0] - x_ref[p, 0]) ** 2 + (x[p, 1] - x_ref[p, 1]) ** 2 + (x[p, 2] - x_ref[p, 2]) ** 2

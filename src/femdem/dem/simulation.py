@@ -11,12 +11,11 @@ import numpy as np
 
 from femdem.dem.contacts import build_contacts, empty_contacts, max_displacement_sq
 from femdem.dem.forces import STATUS_OK, gather_forces, interaction_forces, link_elastic_energy
-from femdem.dem.integrate import leapfrog
+from femdem.dem.integrate import gather_leapfrog, leapfrog
 from femdem.dem.model import DEMModel, DEMState, initial_state
 from femdem.errors import InputError, SimulationError
 from femdem.solver.timestep import dem_critical_step, stable_step
 from femdem.threads import threads_for
-
 
 _NONE = np.zeros(0)          # contacts carry no moment transfer
 _NONE3 = np.zeros((0, 3))
@@ -62,6 +61,7 @@ class DEMSolver:
         self._link_force = np.zeros((m, 3))
         self._link_cross = np.zeros((m, 3))
         self._status = np.zeros(1, np.int64)
+        self._disp_sq = np.zeros(n)
         self.detect_contacts = contacts
         self._work_items = n + m
         self._link_keys = np.sort(model.link_pairs[:, 0] * n + model.link_pairs[:, 1])
@@ -81,20 +81,33 @@ class DEMSolver:
                            self.model.particle_radius, self.dt, state, kappa, slip, fs, normal, mr, out_f, out_c,
                            self._status)
 
-    def link_forces(self):
+    @property
+    def link_force(self) -> np.ndarray:
+        """(m, 3) weighted force on particle a of every link at the last force computation [N]."""
+        return self._link_force
+
+    def _link_interactions(self):
         m, s = self.model, self.state
         self._interactions(m.link_pairs, m.link_d0, m.link_kn, m.link_ks, m.link_kr, m.link_fn_max, m.link_coh0,
                            m.link_weight, s.link_state, s.link_kappa, s.link_slip, s.link_fs, s.link_normal, s.link_mr,
                            self._link_force, self._link_cross)
+
+    def link_forces(self):
+        m, s = self.model, self.state
+        self._link_interactions()
         gather_forces(m.particle_link_start, m.particle_link_entry, self._link_force, self._link_cross, s.link_mr,
                       m.link_weight, m.particle_radius, self.force, self.torque)
+
+    def _contact_interactions(self):
+        c = self.contacts
+        self._interactions(c.pairs, c.d0, c.kn, c.ks, _NONE, c.fn_max, c.coh0, c.weight, c.state, c.kappa, c.slip,
+                           c.fs, c.normal, _NONE3, c.force, c.cross)
 
     def contact_forces(self):
         c = self.contacts
         if c.n == 0:
             return
-        self._interactions(c.pairs, c.d0, c.kn, c.ks, _NONE, c.fn_max, c.coh0, c.weight, c.state, c.kappa, c.slip,
-                           c.fs, c.normal, _NONE3, c.force, c.cross)
+        self._contact_interactions()
         gather_forces(c.start, c.entry, c.force, c.cross, _NONE3, c.weight, self.model.particle_radius, self.force,
                       self.torque)
 
@@ -103,16 +116,46 @@ class DEMSolver:
         self.torque[:] = 0.0
         self.link_forces()
         self.contact_forces()
+        self._check_status()
+
+    # --- the step ------------------------------------------------------------------------------------
+    def _check_status(self):
         if self._status[0] != STATUS_OK:
             raise SimulationError(f"DEM: non-finite link force at step {self.state.step} (t = {self.state.time:.6g} s)")
 
-    # --- the step ------------------------------------------------------------------------------------
     def step(self):
-        """Advance one time step."""
+        """Advance one time step: `compute_forces`, `advance`, `update_contacts`, with the same numbers.
+
+        The per-interaction forces are computed as in `compute_forces`; their sum per particle, the leapfrog and
+        the Verlet-list check then run in one fused pass over the particles
+        (`femdem.dem.integrate.gather_leapfrog`). ``force`` and ``torque`` hold the forces at t afterwards, as
+        `compute_forces` leaves them.
+        """
         with threads_for(self._work_items):
-            self.compute_forces()
-            self.advance()
-            self.update_contacts()
+            self._step_interactions()
+            self._step_particles()
+            self._step_contacts()
+
+    # the three parts of `step`, apart so that `femdem bench dem` can time each
+    def _step_interactions(self):
+        self._link_interactions()
+        if self.contacts.n:
+            self._contact_interactions()
+        self._check_status()
+
+    def _step_particles(self):
+        m, s, c = self.model, self.state, self.contacts
+        gather_leapfrog(m.particle_link_start, m.particle_link_entry, self._link_force, self._link_cross, s.link_mr,
+                        m.link_weight, c.start, c.entry, c.force, c.cross, _NONE3, c.weight, c.n > 0,
+                        m.particle_radius, self.external_force, m.particle_mass, m.particle_inertia, self.damping,
+                        self.fixed, self.v_fixed, self.dt, s.particle_x, s.particle_v, s.particle_omega,
+                        s.particle_theta, c.x_build, self.force, self.torque, self._disp_sq)
+        s.time += self.dt
+        s.step += 1
+
+    def _step_contacts(self):
+        if self.detect_contacts and self._disp_sq.max(initial=0.0) >= self._skin_abs**2:
+            self.contacts = self._build_contacts(self.contacts)
 
     def compute_forces(self):
         """Total force and moment on every particle at the current positions."""
