@@ -18,6 +18,9 @@ from femdem.dem.laws.hentz import BROKEN, INTACT, cohesion_force, normal_force
 STATUS_OK = 0
 STATUS_NAN = 1
 
+_CAP_MARGIN = 1.0 - 2.0**-50      # squared shear-cap test of the elastic fast path (see interaction_forces)
+_TINY_FORCE = 1e-150               # [N] above it, F_max^2 is a normal float (no underflow in that test)
+
 
 @njit(parallel=True, cache=True)
 def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
@@ -86,7 +89,7 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
         r1 -= rn * n1
         r2 -= rn * n2
         un = dist - d0[l]
-        mag = np.sqrt(r0 * r0 + r1 * r1 + r2 * r2)
+        rr = r0 * r0 + r1 * r1 + r2 * r2
         kap = kappa[l]
         u_el = fn_max[l] / kn[l]
         fn = kn[l] * un
@@ -96,10 +99,14 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
         # to F_n = K_n U_n, damage 0, cohesion C_0 S_int, no slip, no rupture, and kappa is the only history that
         # moves: the same numbers as the full law below, without its branches (`&` keeps this test branch-free,
         # so the random tension/compression and loading/unloading of the links cost no mispredicted branches).
-        if ((state[l] == INTACT) & (un <= u_el) & (kap <= u_el) & (slip[l] == 0.0) & (coh0[l] > 0.0)
-                & (mag <= fs_max)):
+        # The cap test |F_s| <= F_s,max is made on the squares with a margin, so no square root is taken on this
+        # path: |F_s|^2 <= fl(fl(F_max^2) (1 - 2^-50)) < F_max^2 for F_max > 1e-150 (rounding errors of 2^-53
+        # each), hence sqrt(|F_s|^2) <= F_max after rounding too; the rare links in the margin take the full law.
+        if ((state[l] == INTACT) & (un <= u_el) & (kap <= u_el) & (slip[l] == 0.0) & (coh0[l] > _TINY_FORCE)
+                & (rr <= fs_max * fs_max * _CAP_MARGIN)):
             kappa[l] = un if (un >= kap) & (un > 0.0) else kap
         elif state[l] == INTACT:
+            mag = np.sqrt(rr)
             fn, kappa[l], damage, broken = normal_force(un, kn[l], fn_max[l], zeta, kap)
             slip_f = slip_ratio * coh0[l] / ks[l] if ks[l] > 0.0 else 1.0
             fs_max = cohesion_force(coh0[l], damage, slip[l], slip_f) + tan_i * max(0.0, -fn)
@@ -113,6 +120,7 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
             if broken or cohesion_force(coh0[l], damage, slip[l], slip_f) <= 0.0:
                 state[l] = BROKEN
         else:
+            mag = np.sqrt(rr)
             d_c = min(d0[l], ra + rb)
             if dist >= d_c:
                 fn = 0.0
