@@ -180,16 +180,24 @@ class CoupledSolver:
         u = fex.trial_displacement(fe, s, f_u, dt, self.fe_work.u_trial)
         self.dem.advance()
         t0 = time.perf_counter() if self.timing else 0.0
-        # (3) residuals g = [d~ - K u~ ; theta~ - H u~]
-        ops = m.ops
-        residual_structured(ops.nodes, ops.N, ops.dNdx, u, ds.particle_x, self._x0c, ds.particle_theta, c, self.g)
-        # (4) multipliers
-        lam = m.multiplier.solve(self.g)
-        # (5) corrections of u, d, theta and of the half-step velocities (coupling force -lambda on the spheres,
-        #     G^T lambda on the FE nodes)
-        correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, self._node_inv_mass, dt * dt, u, self._f_c)
-        self.work_de += correct_spheres(c, m.de_inv_mass, lam, dt, ds.particle_x, ds.particle_v,
-                                        ds.particle_theta, ds.particle_omega, self._v_c0, self._w_c0)
+        mult = m.multiplier
+        if getattr(mult, "fused", False):
+            # (3)-(5) in two passes over the coupled spheres (exact multipliers; the same to round-off)
+            lam, w = mult.step(u, ds.particle_x, ds.particle_theta, ds.particle_v, ds.particle_omega, c,
+                               self._x0c, self._v_c0, self._w_c0, self.g, self._f_c)
+            self.work_de += w
+        else:
+            # (3) residuals g = [d~ - K u~ ; theta~ - H u~]
+            ops = m.ops
+            residual_structured(ops.nodes, ops.N, ops.dNdx, u, ds.particle_x, self._x0c, ds.particle_theta, c,
+                                self.g)
+            # (4) multipliers
+            lam = mult.solve(self.g)
+            # (5) corrections of u, d, theta and of the half-step velocities (coupling force -lambda on the
+            #     spheres, G^T lambda on the FE nodes)
+            correct_fe_structured(ops.nodes, ops.N, ops.dNdx, lam, self._node_inv_mass, dt * dt, u, self._f_c)
+            self.work_de += correct_spheres(c, m.de_inv_mass, lam, dt, ds.particle_x, ds.particle_v,
+                                            ds.particle_theta, ds.particle_omega, self._v_c0, self._w_c0)
         if self.timing:
             self.multiplier_seconds += time.perf_counter() - t0
         fex.enforce_bcs(fe, s.time, dt, s.node_u, u)
