@@ -74,7 +74,7 @@ class ImpactorDriver:
                 "kinetic_energy": self.imp.kinetic_energy(), "max_contact_force": self.max_force}
 
 
-def make_impactor(spec, concrete_young: float, young_de: float, gravity) -> "ImpactorDriver":
+def make_impactor(spec, concrete_young: float, young_de: float, gravity) -> ImpactorDriver:
     """An `ImpactorDriver` from the `[impactor]` table (nodes added by the caller)."""
     from femdem.contact.rigid_sphere import RigidSphereImpactor
     from femdem.contact.sphere_law import ImpactorContact
@@ -157,11 +157,6 @@ def default_core(impactor, mesh, factor: float, source: str):
                          f"than the slab (FE mesh {lo.round(6).tolist()} .. {hi.round(6).tolist()}); give a "
                          "smaller coupling.core_factor or a coupling.region")
     return Box(tuple(clo), tuple(chi))
-
-
-def gravity_vector(case) -> np.ndarray:
-    g = np.asarray(case.run.gravity, float)
-    return g
 
 
 def impact_surface_stiffness(concrete_young: float, elem_size: float) -> float:

@@ -24,7 +24,6 @@ import time as _time
 from dataclasses import dataclass
 from pathlib import Path
 
-
 from femdem.case.builder import build
 from femdem.case.load import LoadedCase
 from femdem.case.resolved import resolved_dict, to_toml
