@@ -116,3 +116,20 @@ def test_overlap_without_spheres(tmp_path, capsys):
                                 'region = { shape = "box", lo = [0.036, 0.016, 0.0], hi = [0.064, 0.044, 0.02] }')
     err = _bad(tmp_path, capsys, text)
     assert "overlap contains no sphere" in err or "no sphere" in err, err
+
+
+def test_impactor_on_the_fe_surface(tmp_path):
+    """Dropped on the FE part of the slab (10 mm from the DE region), the impactor is stopped by the penalty
+    contact with the FE surface nodes: it bounces and the FE surface under it is pushed down."""
+    text = COUPLED_CASE.replace("position = [0.05, 0.03, 0.0282]", "position = [0.015, 0.03, 0.0282]")
+    case = tmp_path / "case.toml"
+    case.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    h = read_history(out / "history.csv")
+    hit = h["impactor_contacts"] > 0
+    assert hit.any() and h["impactor_force_z"].max() > 0
+    assert h["impactor_vz"][-1] > 0                          # bounced off the FE surface
+    fe = meshio.read(out / pvd_files(out / "fe.pvd")[-1][1])
+    near = np.linalg.norm(fe.points[:, :2] - [0.015, 0.03], axis=1) < 0.005
+    assert fe.point_data["displacement"][near, 2].min() < 0     # the surface under it was pushed down
