@@ -78,7 +78,10 @@ def main(argv=None) -> int:
             "spheres": d["spheres"], "interactions": d["interactions"], "steps": d["steps"],
             "seconds_per_step": d["seconds_per_step"], "ns": d["ns_per_interaction_step"],
             "ns_median": d["ns_per_interaction_step_median"],
-            "links_share": bd["links"] / total, "contact_detection_share": d["contact_detection_share"],
+            # link forces + their gather: before the fused particle pass the gather was inside "links"; since
+            # then it is in "gather_integrate" (with the leapfrog and the Verlet displacement)
+            "links_share": (bd["links"] + bd.get("gather_integrate", 0.0)) / total,
+            "contact_detection_share": d["contact_detection_share"],
             "link_search_seconds": d["link_search_seconds"],
             "link_search_in_steps": d["link_search_seconds"] / d["seconds_per_step"],
             "bytes_per_sphere": d["bytes_per_sphere"], "bytes_per_link": d["bytes_per_link"],
@@ -91,7 +94,7 @@ def main(argv=None) -> int:
                "rows": rows, "runs": runs}
     prefix = Path(args.out_prefix)
     prefix.with_suffix(".json").write_text(json.dumps(summary, indent=1) + "\n")
-    lines = ["| spheres | interactions | steps | s/step | ns/interaction-step (median) | link forces+gather share "
+    lines = ["| spheres | interactions | steps | s/step | ns/interaction-step (median) | link forces+gather(+integrate) share "
              "| contact detection share | link search [s] (= steps) | held B/sphere | held B/link "
              "| peak RSS [MiB] (/ goal) | load |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|"]
