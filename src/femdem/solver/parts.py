@@ -193,7 +193,7 @@ class DEMPart:
             series.close()
         if self._want["links"]:
             series = self._get_series(folder, "links")
-            force = sv._link_force
+            force = sv.link_force
             fn = np.einsum("ij,ij->i", force, st.link_normal)   # positive in tension (the force on a points to b)
             series.add(st.time, st.particle_x, cells=[("line", m.link_pairs)],
                        cell_data={"force": [force], "normal_force": [fn], "damage": [sv.link_damage()],
