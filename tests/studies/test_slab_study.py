@@ -56,3 +56,16 @@ def test_example_is_the_demo_case(tmp_path):
     a = load_case(ROOT / "examples" / "slab_impact.toml").case.model_dump()
     b = load_case(demo).case.model_dump()
     assert a == b
+
+
+@pytest.mark.parametrize("option, message", [
+    ("speed=-1", "--set speed=-1.0: must be > 0"),
+    ("multiplier=lagrange", "--set multiplier=lagrange: must be one of exact"),
+    ("sped=5", "--set sped: unknown option (did you mean 'speed'?)"),
+])
+def test_slab_bad_options(tmp_path, capsys, option, message):
+    out = tmp_path / "study"
+    assert main(["study", "slab", "--quick", "--out", str(out), "--set", option]) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1, err
+    assert not out.exists()

@@ -72,6 +72,12 @@ def parse_options(options: dict, quick: bool) -> dict:
                 "speed", "core_factor", "duration", "support"):
         if not out[key] > 0:
             raise InputError(f"--set {key}={out[key]}: must be > 0")
+    from femdem.coupling import MULTIPLIERS
+
+    if out["multiplier"] not in MULTIPLIERS:
+        raise InputError(f"--set multiplier={out['multiplier']}: must be one of {', '.join(MULTIPLIERS)}")
+    if int(out["layers"]) < 0 or int(out["frames"]) < 1:
+        raise InputError(f"--set layers={out['layers']} / frames={out['frames']}: layers must be >= 0, frames >= 1")
     if out["thickness"] < 4 * out["radius"]:
         raise InputError(f"--set thickness={out['thickness']:g}: must be >= 4 radius (two sphere layers)")
     return out
