@@ -133,3 +133,19 @@ def test_impactor_on_the_fe_surface(tmp_path):
     fe = meshio.read(out / pvd_files(out / "fe.pvd")[-1][1])
     near = np.linalg.norm(fe.points[:, :2] - [0.015, 0.03], axis=1) < 0.005
     assert fe.point_data["displacement"][near, 2].min() < 0     # the surface under it was pushed down
+
+
+def test_stress_warning_uses_the_calibrated_strength(tmp_path):
+    """With `dem.params` from `femdem calibrate`, the FE stress warning compares with its achieved f_t."""
+    from femdem.case.builder import build
+    from femdem.case.load import load_case
+    from femdem.materials.params_file import write_params
+    from femdem.studies.uniaxial import DEFAULT_DENSITY, DEFAULT_PARAMS
+
+    write_params(tmp_path / "params.toml", DEFAULT_PARAMS, DEFAULT_DENSITY,
+                 calibration={"target_tensile_strength": 4.0e6, "achieved_tensile_strength": 4.1e6})
+    case = tmp_path / "case.toml"
+    case.write_text(COUPLED_CASE.replace("[dem]\n", '[dem]\nparams = "params.toml"\n', 1))
+    assert build(load_case(case)).parts[0].tensile_strength == 4.1e6
+    case.write_text(COUPLED_CASE)
+    assert build(load_case(case)).parts[0].tensile_strength == 3.2e6

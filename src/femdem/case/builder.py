@@ -366,7 +366,7 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
     dem_part.particle_alpha = br.particle_alpha
     fe_part = FEPart(fe, sol.fe_state, fe_held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
     fe_part.work = sol.fe_work
-    ft = cs.tensile_strength if cs.tensile_strength is not None else _target_tensile_strength()
+    ft = cs.tensile_strength if cs.tensile_strength is not None else _tensile_strength(loaded)
     part = CoupledPart(sol, dem_part, fe_part, impactor=drv, gravity=case.run.gravity,
                        tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume),
                        monitors=_monitors(loaded, particle_x0=dm.particle_x0, particle_radius=dm.particle_radius,
@@ -387,7 +387,16 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                  packing=(x, r))
 
 
-def _target_tensile_strength() -> float:
+def _tensile_strength(loaded: LoadedCase) -> float:
+    """Macroscopic f_t of the DEM law in use: the achieved value in the `[calibration]` table of `dem.params`
+    (written by `femdem calibrate`), else the built-in calibration's target [Pa]."""
+    import tomllib
+
     from femdem.studies.uniaxial import TARGET_TENSILE_STRENGTH
 
+    if loaded.case.dem.params is not None:
+        cal = tomllib.loads(loaded.resolve_path(loaded.case.dem.params).read_text()).get("calibration", {})
+        for key in ("achieved_tensile_strength", "target_tensile_strength"):
+            if isinstance(cal.get(key), (int, float)) and cal[key] > 0:
+                return float(cal[key])
     return TARGET_TENSILE_STRENGTH

@@ -226,8 +226,9 @@ class Coupling(Section):
     floor: float = F(1e-3, doc="floor of the weights alpha and 1 - alpha (no mass vanishes)", gt=0, lt=0.5)
     stress_warning: bool = F(True, doc="warn when an FE element's largest principal stress passes the concrete "
                              "tensile strength of the DE law's calibration (the DE core is too small)")
-    tensile_strength: float | None = F(None, unit="Pa", doc="macroscopic f_t for that warning (default: 3.2e6, "
-                                       "the built-in calibration's target)", gt=0)
+    tensile_strength: float | None = F(None, unit="Pa", doc="macroscopic f_t for that warning (default: the "
+                                       "achieved f_t of `dem.params`' calibration, else 3.2e6, the built-in "
+                                       "calibration's target)", gt=0)
 
 
 class Impactor(Section):
