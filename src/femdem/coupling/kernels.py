@@ -91,26 +91,49 @@ def gather_rows(src, rows, out):
 
 # --- element-structured forms of G = [K; H] (per coupled sphere: its element's nodes, N and grad N) ------------
 # (G u)_j = [sum_a N_ja u_a ; 1/2 sum_a grad N_ja x u_a],  (G^T lambda)_a = sum_j N_ja l^d_j + 1/2 l^w_j x grad N_ja
+# `g_at` and `gt_add` are the two per-sphere loops every kernel below shares; ``inline="always"`` puts them into
+# the caller's loop (and under the caller's fastmath flags), so sharing them costs nothing. `idx` holds the row of
+# each element node in the field: FE node indices, or the factor's node slots (`Exact`).
+@njit(inline="always")
+def g_at(idx, N, dNdx, f, j, rot):
+    """(sum_a N_ja f_a, sum_a grad N_ja x f_a) at coupled sphere j (the curl part without the 1/2)."""
+    d0 = d1 = d2 = 0.0
+    w0 = w1 = w2 = 0.0
+    for a in range(N.shape[1]):
+        i = idx[j, a]
+        f0, f1, f2 = f[i, 0], f[i, 1], f[i, 2]
+        na = N[j, a]
+        d0 += na * f0
+        d1 += na * f1
+        d2 += na * f2
+        if rot:
+            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+            w0 += g1 * f2 - g2 * f1
+            w1 += g2 * f0 - g0 * f2
+            w2 += g0 * f1 - g1 * f0
+    return d0, d1, d2, w0, w1, w2
+
+
+@njit(inline="always")
+def gt_add(idx, N, dNdx, j, l0, l1, l2, m0, m1, m2, out):
+    """out[idx[j, a]] += N_ja l + m x grad N_ja for every node a of sphere j's element (m: half the rotation
+    multiplier)."""
+    for a in range(N.shape[1]):
+        i = idx[j, a]
+        na = N[j, a]
+        g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
+        out[i, 0] += na * l0 + (m1 * g2 - m2 * g1)
+        out[i, 1] += na * l1 + (m2 * g0 - m0 * g2)
+        out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
+
+
 @njit(cache=True)
 def apply_g(nodes, N, dNdx, u, out):
     """out = G u (u: (n_nodes, 3)); rotation rows when out has 6 n_dr entries."""
-    n, npe = N.shape
+    n = N.shape[0]
     rot = out.shape[0] > 3 * n
     for j in range(n):
-        d0 = d1 = d2 = 0.0
-        w0 = w1 = w2 = 0.0
-        for a in range(npe):
-            i = nodes[j, a]
-            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
-            na = N[j, a]
-            d0 += na * u0
-            d1 += na * u1
-            d2 += na * u2
-            if rot:
-                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-                w0 += g1 * u2 - g2 * u1
-                w1 += g2 * u0 - g0 * u2
-                w2 += g0 * u1 - g1 * u0
+        d0, d1, d2, w0, w1, w2 = g_at(nodes, N, dNdx, u, j, rot)
         out[3 * j], out[3 * j + 1], out[3 * j + 2] = d0, d1, d2
         if rot:
             out[3 * n + 3 * j], out[3 * n + 3 * j + 1], out[3 * n + 3 * j + 2] = 0.5 * w0, 0.5 * w1, 0.5 * w2
@@ -119,7 +142,7 @@ def apply_g(nodes, N, dNdx, u, out):
 @njit(cache=True)
 def apply_gt(nodes, N, dNdx, lam, out):
     """out (n_nodes, 3) = G^T lambda."""
-    n, npe = N.shape
+    n = N.shape[0]
     rot = lam.shape[0] > 3 * n
     out[:] = 0.0
     for j in range(n):
@@ -127,35 +150,16 @@ def apply_gt(nodes, N, dNdx, lam, out):
         m0 = m1 = m2 = 0.0
         if rot:
             m0, m1, m2 = 0.5 * lam[3 * n + 3 * j], 0.5 * lam[3 * n + 3 * j + 1], 0.5 * lam[3 * n + 3 * j + 2]
-        for a in range(npe):
-            i = nodes[j, a]
-            na = N[j, a]
-            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-            out[i, 0] += na * l0 + (m1 * g2 - m2 * g1)
-            out[i, 1] += na * l1 + (m2 * g0 - m0 * g2)
-            out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
+        gt_add(nodes, N, dNdx, j, l0, l1, l2, m0, m1, m2, out)
 
 
 @njit(cache=True, fastmath=CONTRACT)
 def residual_structured(nodes, N, dNdx, u, x, x0c, theta, coupled, out):
     """out = [d~_c - K u~ ; theta~_c - H u~] (rotation rows when out has 6 n_dr entries), one pass."""
-    n, npe = N.shape
+    n = N.shape[0]
     rot = out.shape[0] > 3 * n
     for j in range(n):
-        d0 = d1 = d2 = 0.0
-        w0 = w1 = w2 = 0.0
-        for a in range(npe):
-            i = nodes[j, a]
-            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
-            na = N[j, a]
-            d0 += na * u0
-            d1 += na * u1
-            d2 += na * u2
-            if rot:
-                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-                w0 += g1 * u2 - g2 * u1
-                w1 += g2 * u0 - g0 * u2
-                w2 += g0 * u1 - g1 * u0
+        d0, d1, d2, w0, w1, w2 = g_at(nodes, N, dNdx, u, j, rot)
         p = coupled[j]
         out[3 * j] = x[p, 0] - x0c[j, 0] - d0
         out[3 * j + 1] = x[p, 1] - x0c[j, 1] - d1
@@ -193,13 +197,7 @@ def correct_fe_structured(nodes, N, dNdx, lam, node_inv_mass, dt2, u, f_out):
         m0 = m1 = m2 = 0.0
         if rot:
             m0, m1, m2 = 0.5 * lam[3 * n + 3 * j], 0.5 * lam[3 * n + 3 * j + 1], 0.5 * lam[3 * n + 3 * j + 2]
-        for a in range(npe):
-            i = nodes[j, a]
-            na = N[j, a]
-            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-            f_out[i, 0] += na * l0 + (m1 * g2 - m2 * g1)
-            f_out[i, 1] += na * l1 + (m2 * g0 - m0 * g2)
-            f_out[i, 2] += na * l2 + (m0 * g1 - m1 * g0)
+        gt_add(nodes, N, dNdx, j, l0, l1, l2, m0, m1, m2, f_out)
     if dense:
         for i in range(u.shape[0]):
             s = dt2 * node_inv_mass[i]

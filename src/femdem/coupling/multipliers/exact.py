@@ -24,7 +24,7 @@ import scipy.sparse as sp
 from numba import njit
 from scipy.sparse.linalg import splu
 
-from femdem.coupling.kernels import CONTRACT
+from femdem.coupling.kernels import CONTRACT, g_at, gt_add
 from femdem.coupling.multipliers import ConstraintSystem, Multiplier
 from femdem.coupling.multipliers.cholesky import Cholesky, node_ordering, sn_solve
 
@@ -73,7 +73,7 @@ class Exact(Multiplier):
         self._ops = system.ops
         if self._ops is not None:                                     # element-structured G
             local = np.searchsorted(nodes, np.asarray(self._ops.nodes))
-            self._slot = np.ascontiguousarray(slot[local])            # (n_dr, npe)
+            self._slot = np.ascontiguousarray(slot[local] // 3)       # (n_dr, npe) node slots in the factor's order
             self._nodes, self._node_slot = nodes, slot                # for `step`
             self._node_mass = 1.0 / system.fe_inv_mass[3 * nodes]
             self._dt = float(system.dt)
@@ -133,40 +133,22 @@ class Exact(Multiplier):
 
 @njit(cache=True, fastmath=CONTRACT)
 def _solve_structured(slot, N, dNdx, g, mc, inv_dt2, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, out):
-    """out = S^-1 g by Woodbury; G per sphere (its element's N, grad N), slot[j, a] = first permuted dof of
-    node a of sphere j's element in the factor's order."""
-    n, npe = N.shape
+    """out = S^-1 g by Woodbury; G per sphere (its element's N, grad N), slot[j, a] = the factor's slot of node a
+    of sphere j's element (its permuted dofs are 3 slot .. 3 slot + 2)."""
+    n = N.shape[0]
     rot = g.shape[0] > 3 * n
     b[:] = 0.0
+    b3 = b.reshape((b.shape[0] // 3, 3))     # the same memory, one row per node slot
     for j in range(n):                       # b = G_r^T D^-1 g, in the factor's order
         l0, l1, l2 = mc[3 * j] * g[3 * j], mc[3 * j + 1] * g[3 * j + 1], mc[3 * j + 2] * g[3 * j + 2]
         m0 = m1 = m2 = 0.0
         if rot:
             r = 3 * n + 3 * j
             m0, m1, m2 = 0.5 * mc[r] * g[r], 0.5 * mc[r + 1] * g[r + 1], 0.5 * mc[r + 2] * g[r + 2]
-        for a in range(npe):
-            q = slot[j, a]
-            na = N[j, a]
-            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-            b[q] += na * l0 + (m1 * g2 - m2 * g1)
-            b[q + 1] += na * l1 + (m2 * g0 - m0 * g2)
-            b[q + 2] += na * l2 + (m0 * g1 - m1 * g0)
+        gt_add(slot, N, dNdx, j, l0, l1, l2, m0, m1, m2, b3)
     sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
     for j in range(n):                       # out = dt^-2 D^-1 (g - G_r z)
-        d0 = d1 = d2 = 0.0
-        w0 = w1 = w2 = 0.0
-        for a in range(npe):
-            q = slot[j, a]
-            z0, z1, z2 = b[q], b[q + 1], b[q + 2]
-            na = N[j, a]
-            d0 += na * z0
-            d1 += na * z1
-            d2 += na * z2
-            if rot:
-                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-                w0 += g1 * z2 - g2 * z1
-                w1 += g2 * z0 - g0 * z2
-                w2 += g0 * z1 - g1 * z0
+        d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, b3, j, rot)
         r = 3 * j
         out[r] = inv_dt2 * mc[r] * (g[r] - d0)
         out[r + 1] = inv_dt2 * mc[r + 1] * (g[r + 1] - d1)
@@ -201,25 +183,13 @@ def _solve_csr(g_ptr, g_idx, g_val, gt_ptr, gt_idx, gt_val, g, mc, inv_dt2, firs
 def _exact_step(slot, nodes, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, mc, de_inv, dt, node_slot, rnodes,
                 node_mass, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, g, lam, f_c):
     """`Exact.step`: residual + scatter, Cholesky solve, gather + sphere corrections, u_r += z."""
-    n, npe = N.shape
+    n = N.shape[0]
     rot = g.shape[0] > 3 * n
     inv_dt2 = 1.0 / (dt * dt)
     b[:] = 0.0
+    b3 = b.reshape((b.shape[0] // 3, 3))     # the same memory, one row per node slot
     for j in range(n):                       # pass 1: g = [d~ - x0 - K u~; theta~ - H u~], b = G_r^T D^-1 g
-        d0 = d1 = d2 = 0.0
-        w0 = w1 = w2 = 0.0
-        for a in range(npe):
-            i = nodes[j, a]
-            u0, u1, u2 = u[i, 0], u[i, 1], u[i, 2]
-            na = N[j, a]
-            d0 += na * u0
-            d1 += na * u1
-            d2 += na * u2
-            if rot:
-                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-                w0 += g1 * u2 - g2 * u1
-                w1 += g2 * u0 - g0 * u2
-                w2 += g0 * u1 - g1 * u0
+        d0, d1, d2, w0, w1, w2 = g_at(nodes, N, dNdx, u, j, rot)
         p = coupled[j]
         r = 3 * j
         g[r] = x[p, 0] - x0c[j, 0] - d0
@@ -233,31 +203,12 @@ def _exact_step(slot, nodes, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, 
             g[r + 1] = theta[p, 1] - 0.5 * w1
             g[r + 2] = theta[p, 2] - 0.5 * w2
             m0, m1, m2 = 0.5 * mc[r] * g[r], 0.5 * mc[r + 1] * g[r + 1], 0.5 * mc[r + 2] * g[r + 2]
-        for a in range(npe):
-            q = slot[j, a]
-            na = N[j, a]
-            g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-            b[q] += na * l0 + (m1 * g2 - m2 * g1)
-            b[q + 1] += na * l1 + (m2 * g0 - m0 * g2)
-            b[q + 2] += na * l2 + (m0 * g1 - m1 * g0)
+        gt_add(slot, N, dNdx, j, l0, l1, l2, m0, m1, m2, b3)
     sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
     work = 0.0
     half_dt = 0.5 * dt
     for j in range(n):                       # pass 2: lambda = dt^-2 D^-1 (g - G_r z); spheres: d -= g - G_r z
-        d0 = d1 = d2 = 0.0
-        w0 = w1 = w2 = 0.0
-        for a in range(npe):
-            q = slot[j, a]
-            z0, z1, z2 = b[q], b[q + 1], b[q + 2]
-            na = N[j, a]
-            d0 += na * z0
-            d1 += na * z1
-            d2 += na * z2
-            if rot:
-                g0, g1, g2 = dNdx[j, a, 0], dNdx[j, a, 1], dNdx[j, a, 2]
-                w0 += g1 * z2 - g2 * z1
-                w1 += g2 * z0 - g0 * z2
-                w2 += g0 * z1 - g1 * z0
+        d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, b3, j, rot)
         p = coupled[j]
         for c in range(3):
             r = 3 * j + c
