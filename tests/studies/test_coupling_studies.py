@@ -80,8 +80,10 @@ def test_reflection_quick(tmp_path):
     assert 0.1 < s["protocol"]["pulse_energy_above_cutoff"] < 0.3
     assert s["protocol"]["low_pulse_energy_above_cutoff"] < 0.01
     assert 0.0 < s["protocol"]["low"]["trailing_energy_fraction"] < s["protocol"]["high"]["trailing_energy_fraction"] < 1
+    # the default bar is an FCC lattice of equal spheres (one realisation): R is the interface's alone
+    assert s["protocol"]["packing"] == "lattice" and s["protocol"]["packings"] == 1
     # long pulse: exact conserves the energy, diagonal loses < 0.1 %, the relaxed variants more (quick:
-    # 0.13-0.17 %, the seed's < 0.1 % is not met by them, see docs/coupling.md)
+    # 0.23-0.25 %, the seed's < 0.1 % is not met by them here, see docs/coupling.md)
     low = {m: v["3"] for m, v in s["low_frequency_loss_percent"].items()}
     assert abs(low["exact"]) < 0.01
     assert 0.0 < low["diagonal"] < 0.1
@@ -104,11 +106,47 @@ def test_pulse_energy_above_cutoff():
     assert energy_above_cutoff(12.0) < 1e-3
 
 
+def test_reflection_random_packing_quick(tmp_path):
+    # the random polydisperse packing of the earlier protocol: the same outputs; the packing scatters part of
+    # the pulse into trailing waves, and the reference's back-scatter from the part the FE replaces is in R
+    s, _ = _study(tmp_path, "reflection", "packing=random")
+    assert s["protocol"]["packing"] == "random"
+    att = s["attenuation_percent"]
+    assert att["exact"]["3"] == 0.0 and att["relaxed_diagonal"]["3"] > att["diagonal"]["3"] > 0.0
+    assert s["protocol"]["high"]["trailing_energy_fraction"] > 0.05
+
+
+def test_bar_lattice_geometry():
+    from scipy.spatial import cKDTree
+
+    from femdem.studies.reflection import bar_lattice
+
+    R, L, b, interface = 1e-3, 0.2, 8e-3, 0.12
+    x, r = bar_lattice(L, b, R, interface)
+    assert np.all(r == R)
+    # planes touch both lateral faces, and one lies half a plane spacing inside the interface
+    for axis in (1, 2):
+        assert x[:, axis].min() == pytest.approx(R) and x[:, axis].max() == pytest.approx(b - R)
+    planes = np.unique(np.round(x[:, 0], 12))
+    s_x = np.diff(planes)
+    np.testing.assert_allclose(s_x, s_x[0], rtol=1e-6)
+    assert abs(s_x[0] / (np.sqrt(2) * R) - 1.0) < 0.02                 # close-packed spacing, barely stretched
+    inside = planes[planes < interface].max()
+    assert interface - inside == pytest.approx(0.5 * s_x[0], rel=1e-6)
+    assert planes.min() == pytest.approx(R) and L - R - s_x[0] < planes.max() <= L - R + 1e-12
+    # FCC: no overlap, and 12 nearest neighbours about 2 R away for every site away from the faces
+    d, _ = cKDTree(x).query(x, k=13)
+    assert d[:, 1].min() > 1.99 * R
+    deep = np.all((x[:, 1:] > 3 * R) & (x[:, 1:] < b - 3 * R), axis=1) & (x[:, 0] > 3 * R) & (x[:, 0] < L - 3 * R)
+    assert deep.any() and np.all(d[deep, 12] < 2.2 * R)
+
+
 @pytest.mark.parametrize("name, setting, message", [
     ("patch", "variants=exact,lagrange", "coupling.multiplier = 'lagrange'"),
     ("patch", "steps=0", "steps=0: must be > 0"),
     ("reflection", "layers=-1", "layers=-1: must be integers >= 0"),
     ("reflection", "de_length=3", "de_length=3: must exceed"),
+    ("reflection", "packing=hex", "packing=hex: must be lattice or random"),
     ("rotation", "size=0.005", "size=0.005: must be >= 10 radius"),
 ])
 def test_bad_study_options_exit_2(tmp_path, capsys, name, setting, message):

@@ -58,10 +58,10 @@ SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0,
 
 FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 3, "ratio": 4.0, "layers": "0,3,6,9",
         "pulse": 2.0, "low_pulse": 12.0, "velocity": 1.0, "de_length": 18.0, "fe_length": 10.0, "sensitivity": 1,
-        "width": 4.0, "lateral": "walls"}
+        "width": 4.0, "lateral": "walls", "packing": "lattice"}
 QUICK = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 1, "ratio": 3.0, "layers": "0,3", "pulse": 2.0,
          "low_pulse": 8.0, "velocity": 1.0, "de_length": 10.0, "fe_length": 7.0, "sensitivity": 0,
-         "width": 4.0, "lateral": "walls"}
+         "width": 4.0, "lateral": "walls", "packing": "lattice"}
 
 
 def add_arguments(parser):
@@ -82,6 +82,10 @@ def parse_options(options: dict, quick: bool) -> dict:
             raise InputError(f"--set {key}={out[key]}: must be > 0")
     if out["lateral"] not in ("all", "walls"):
         raise InputError(f"--set lateral={out['lateral']}: must be all or walls")
+    if out["packing"] not in ("lattice", "random"):
+        raise InputError(f"--set packing={out['packing']}: must be lattice or random")
+    if out["packing"] == "lattice":
+        out["packings"] = 1                  # a lattice has no seed: one realisation
     if out["packings"] < 1:
         raise InputError(f"--set packings={out['packings']}: must be >= 1")
     n = max(out["layer_list"])
@@ -122,10 +126,15 @@ class Bar:
         across = max(1, round(b / h))
         self.mesh = fem.box_mesh([0, 0, 0], [self.L, b, b], counts=(self.n_elem, across, across))
         self.region = Box((0.0, 0.0, 0.0), (self.L_de, b, b))
-        pk = pack_region(Box((0.0, 0.0, 0.0), (self.L, b, b)), opts["radius"], opts["spread"], seed=opts["seed"])
-        self.x, self.r = pk.particle_x, pk.particle_radius
+        if opts["packing"] == "lattice":
+            self.x, self.r = bar_lattice(self.L, b, opts["radius"], self.L_de)
+        else:
+            pk = pack_region(Box((0.0, 0.0, 0.0), (self.L, b, b)), opts["radius"], opts["spread"], seed=opts["seed"])
+            self.x, self.r = pk.particle_x, pk.particle_radius
+        # the driven end is x = 0; the static solve of `effective_modulus` also displaces the far end's spheres
+        self.x_end = self.L if opts["packing"] == "random" else float(self.x[:, 0].max() + opts["radius"])
         self.params = elastic_params()
-        self.density = 2400.0 * b * b * self.L / float(np.sum(4.0 / 3.0 * np.pi * self.r**3))
+        self.density = 2400.0 * b * b * self.x_end / float(np.sum(4.0 / 3.0 * np.pi * self.r**3))
         # the FE material is the DE bar's own continuum: same mass per length, and the P-wave modulus
         # (uniaxial strain) of the packed bar under the same lateral conditions (static solve), nu = 0.2
         self.modulus = self.effective_modulus()
@@ -149,7 +158,7 @@ class Bar:
         known = np.zeros((n, 6), bool)
         val = np.zeros((n, 6))
         eps = 1e-4
-        ends = (x[:, 0] < 1.05 * r) | (x[:, 0] > self.L - 1.05 * r)
+        ends = (x[:, 0] < 1.05 * r) | (x[:, 0] > self.x_end - 1.05 * r)
         known[ends, 0] = True
         val[ends, 0] = eps * x[ends, 0]
         for axis in (1, 2):
@@ -159,7 +168,7 @@ class Bar:
         q = val.copy()
         q[free] = spsolve(K[free][:, free].tocsc(), -(K[free][:, known] @ val[known]))
         f = K @ q
-        right = np.flatnonzero(x[:, 0] > self.L - 1.05 * r)
+        right = np.flatnonzero(x[:, 0] > self.x_end - 1.05 * r)
         return float(f[6 * right].sum() / (self.b * self.b * eps))
 
     def coupled(self, n: int, method: str, dt=None):
@@ -192,6 +201,28 @@ class Bar:
         drive = x[:, 0] < 1.05 * r
         solver_dem.fixed[drive, 0] = True
         return drive
+
+
+def bar_lattice(length: float, width: float, radius: float, interface: float):
+    """FCC lattice of equal spheres filling the bar [0, length] x [0, width]^2, cube axes along the bar.
+
+    The sites are the integer points (i, j, k) with i + j + k even, spaced s_x, s_y, s_z (the close-packed
+    spacing sqrt(2) R along a cube axis, stretched so that the planes touch both lateral faces, s_y = s_z, and
+    so that a plane lies s_x / 2 inside the DE/FE interface x = `interface`, where the n = 0 coupling ties the
+    last plane to the FE face); the first plane at x = R, the last at most R from x = `length`.
+    Returns (x (n, 3), r (n,)) in plane order.
+    """
+    half = radius * np.sqrt(2.0)
+    k_lat = max(1, round((width - 2.0 * radius) / half))
+    s_lat = (width - 2.0 * radius) / k_lat
+    k_x = max(1, round((interface - radius) / half - 0.5))
+    s_x = (interface - radius) / (k_x + 0.5)
+    n_x = int(np.floor((length - 2.0 * radius) / s_x + 1e-9)) + 1
+    ijk = np.stack(np.meshgrid(np.arange(n_x), np.arange(k_lat + 1), np.arange(k_lat + 1), indexing="ij"),
+                   axis=-1).reshape(-1, 3)
+    ijk = ijk[ijk.sum(axis=1) % 2 == 0]
+    x = radius + ijk * np.array([s_x, s_lat, s_lat])
+    return np.ascontiguousarray(x), np.full(len(x), radius)
 
 
 def _half_sine(V, T):
@@ -369,8 +400,9 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
                                                                 for v in per_packing.values()]))
                                            for n in layers} for m in METHODS},
         "per_packing": per_packing,
-        "protocol": {"fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h, "mean_diameter": bar.D,
-                     "packings": opts["packings"], "packing_seeds": [int(k) for k in per_packing],
+        "protocol": {"packing": opts["packing"], "fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h,
+                     "mean_diameter": bar.D, "packings": opts["packings"],
+                     "packing_seeds": [int(k) for k in per_packing],
                      "pulse_in_elements": opts["pulse"], "low_pulse_in_elements": opts["low_pulse"],
                      "fe_p_wave_modulus": bar.modulus, "fe_young": bar.material.young, "wave_speed": bar.c,
                      "de_length": bar.L_de, "bar_length": bar.L, "cross_section": bar.b,
@@ -385,7 +417,10 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         n_s = [n for n in layers if n > 0] or layers
         for label, change in (("pulse_x0.5", {"pulse": 0.5 * opts["pulse"]}), ("pulse_x2", {"pulse": 2 * opts["pulse"]}),
                               ("pulse_x4", {"pulse": 4 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
-                              ("ratio_8", {"ratio": 8.0}), ("lateral_all", {"lateral": "all"})):
+                              ("ratio_8", {"ratio": 8.0}), ("lateral_all", {"lateral": "all"}),
+                              ("random_packing", {"packing": "random", "packings": FULL["packings"]})):
+            if opts["packing"] == "random" and label == "random_packing":
+                continue
             o = dict(opts, **change)
             try:
                 parse_options({k: v for k, v in o.items() if k in FULL and k != "layers"}, False)
@@ -393,11 +428,13 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
                 sens[label] = {"skipped": str(exc)}
                 continue
             r_s, _, p_s = packing_runs(o, n_s, METHODS, o["pulse"], label, [])
+            _, low_s, _ = packing_runs(o, n_s, METHODS, o["low_pulse"], label, [])
             e_s = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in p_s])) for n in n_s} for m in METHODS}
             sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
                            "early_attenuation_percent": attenuation(e_s, METHODS, n_s),
                            "trailing_energy_fraction": float(np.mean([p[3]["trailing_energy_fraction"] for p in p_s])),
                            "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS},
+                           "low_frequency_loss_percent": {m: {str(n): low_s[m][n] for n in n_s} for m in METHODS},
                            "attenuation_spread_percent": {
                                m: {str(n): float(np.std([attenuation(p[1], METHODS, n_s)[m][str(n)] for p in p_s]))
                                    for n in n_s} for m in METHODS}}
