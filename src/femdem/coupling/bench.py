@@ -4,7 +4,7 @@ Prints one JSON line per multiplier variant: spheres, coupled spheres, FE nodes,
 the Cholesky factor of ``exact``, seconds per coupled step, seconds per multiplier step (residual, solve,
 corrections: steps (3)-(5) of `femdem.coupling.solver`) and their ratio ``multiplier_share``, from the fastest
 of ``--batches`` batches, by thread CPU time unless ``--clock wall`` (the machine is shared: see `measure`); set-up (model
-build and factorisation) is timed apart. The cases are the reflection study's bar at its full size with a
+build and factorisation) is timed apart. The cases are the reflection study's random-packing bar at its full size with a
 6-layer overlap (the widest overlap it runs is 9) and the patch block; ``--block N C`` instead runs a bigger
 cube-in-cube block (N^3 hex8 of ``--elem-size``, the central C^3 elements DE-only, one overlap layer, spheres of
 ``--radius``), and ``--slab`` the coupled model of the slab impact (`slab`), thousands of coupled spheres.
@@ -257,7 +257,7 @@ def main(argv=None) -> int:
                 r = measure(model, args.steps, float("nan"), args.batches, args.clock, fused=True)
                 print(json.dumps(dict(case=case, **r)), flush=True)
         return 0
-    bar = Bar(dict(FULL, layer_list=[0, 3, 6, 9]))
+    bar = Bar(dict(FULL, packing="random", layer_list=[0, 3, 6, 9]))   # the bar of docs/benchmarks.md
     for name in ("exact", "diagonal", "relaxed", "relaxed_diagonal"):
         model = bar.coupled(args.layers, name)
         r = measure(model, args.steps, batches=args.batches, clock=args.clock)
