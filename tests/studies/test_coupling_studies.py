@@ -147,6 +147,7 @@ def test_bar_lattice_geometry():
     ("reflection", "layers=-1", "layers=-1: must be integers >= 0"),
     ("reflection", "de_length=3", "de_length=3: must exceed"),
     ("reflection", "packing=hex", "packing=hex: must be lattice or random"),
+    ("reflection", "relaxation_factor=0", "relaxation_factor=0.0: must be > 0"),
     ("rotation", "size=0.005", "size=0.005: must be >= 10 radius"),
 ])
 def test_bad_study_options_exit_2(tmp_path, capsys, name, setting, message):

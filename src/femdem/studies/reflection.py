@@ -58,10 +58,10 @@ SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0,
 
 FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 3, "ratio": 4.0, "layers": "0,3,6,9",
         "pulse": 2.0, "low_pulse": 12.0, "velocity": 1.0, "de_length": 18.0, "fe_length": 10.0, "sensitivity": 1,
-        "width": 4.0, "lateral": "walls", "packing": "lattice"}
+        "width": 4.0, "lateral": "walls", "packing": "lattice", "relaxation_factor": 1.0}
 QUICK = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 1, "ratio": 3.0, "layers": "0,3", "pulse": 2.0,
          "low_pulse": 8.0, "velocity": 1.0, "de_length": 10.0, "fe_length": 7.0, "sensitivity": 0,
-         "width": 4.0, "lateral": "walls", "packing": "lattice"}
+         "width": 4.0, "lateral": "walls", "packing": "lattice", "relaxation_factor": 1.0}
 
 
 def add_arguments(parser):
@@ -77,6 +77,8 @@ def parse_options(options: dict, quick: bool) -> dict:
     if not layers or min(layers) < 0:
         raise InputError(f"--set layers={out['layers']}: must be integers >= 0")
     out["layer_list"] = sorted(set(layers))
+    if not out["relaxation_factor"] * 1.0 > 0:
+        raise InputError(f"--set relaxation_factor={out['relaxation_factor']}: must be > 0")
     for key in ("radius", "ratio", "width", "pulse", "low_pulse", "velocity", "de_length", "fe_length"):
         if not out[key] > 0:
             raise InputError(f"--set {key}={out[key]}: must be > 0")
@@ -178,9 +180,12 @@ class Bar:
         br = bridging_domain(self.region, self.mesh, self.x, self.r, n)
         lateral = fem.Fixed(np.arange(br.fe_mesh.n_nodes), (1, 2))
         fe, dem = build_parts(br, self.material, self.params, density=self.density, fixed=[lateral])
+        # r of the relaxed variants: the DE layers across the overlap (the seed's rule) times relaxation_factor
+        r = max(1.0, br.de_layers * self.opts["relaxation_factor"])
         if method.endswith("_translations"):             # tie the translations only
-            return couple(fe, dem, br, multiplier=method[:-len("_translations")], rotations=False, dt=dt)
-        return couple(fe, dem, br, multiplier=method, dt=dt)
+            return couple(fe, dem, br, multiplier=method[:-len("_translations")], rotations=False, dt=dt,
+                          relaxation=r)
+        return couple(fe, dem, br, multiplier=method, dt=dt, relaxation=r)
 
     def pure_dem(self):
         from femdem.dem.model import build_model
@@ -418,6 +423,8 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         for label, change in (("pulse_x0.5", {"pulse": 0.5 * opts["pulse"]}), ("pulse_x2", {"pulse": 2 * opts["pulse"]}),
                               ("pulse_x4", {"pulse": 4 * opts["pulse"]}), ("ratio_2", {"ratio": 2.0}),
                               ("ratio_8", {"ratio": 8.0}), ("lateral_all", {"lateral": "all"}),
+                              ("relaxation_x0.5", {"relaxation_factor": 0.5 * opts["relaxation_factor"]}),
+                              ("relaxation_x2", {"relaxation_factor": 2.0 * opts["relaxation_factor"]}),
                               ("random_packing", {"packing": "random", "packings": FULL["packings"]})):
             if opts["packing"] == "random" and label == "random_packing":
                 continue
