@@ -81,7 +81,8 @@ def build_parser() -> argparse.ArgumentParser:
         mod = _load(STUDIES, name)
         if mod is None:
             continue
-        sp = studies.add_parser(name, help=mod.DESCRIPTION, description=mod.DESCRIPTION)
+        sp = studies.add_parser(name, help=mod.DESCRIPTION, description=mod.DESCRIPTION,
+                                epilog=_study_options_help(mod), formatter_class=argparse.RawDescriptionHelpFormatter)
         sp.add_argument("--quick", action="store_true", help="reduced size (seconds), as used by the tests")
         sp.add_argument("--out", default=None, help=f"output folder (default ./study-{name})")
         sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a study option")
@@ -109,6 +110,31 @@ def build_parser() -> argparse.ArgumentParser:
         _add_common(bp)
         bp.set_defaults(handler=_cmd_bench, bench_module=mod)
     return parser
+
+
+def _study_options_help(mod) -> str | None:
+    """The ``--set`` keys of a study with their defaults (full, and --quick where it differs), for its --help.
+
+    A study declares its keys as ``FULL`` / ``QUICK`` dicts of defaults, or as ``OPTIONS``: key -> type, or key ->
+    (type, full default, quick default).
+    """
+    full, quick = getattr(mod, "FULL", {}), getattr(mod, "QUICK", {})
+    options = getattr(mod, "OPTIONS", None)
+    keys = list(options) if isinstance(options, dict) else list(full)
+    if not keys:
+        return None
+    lines = ["study options (--set KEY=VALUE; default, and with --quick where it differs):"]
+    for key in keys:
+        spec = options.get(key) if isinstance(options, dict) else None
+        if isinstance(spec, tuple):
+            f, q = spec[1], spec[2]
+        elif key in full:
+            f, q = full[key], quick.get(key, full[key])
+        else:
+            lines.append(f"  {key} ({getattr(spec, '__name__', 'value')}; default set by the study)")
+            continue
+        lines.append(f"  {key} = {f!r}" + (f"   (--quick: {q!r})" if q != f else ""))
+    return "\n".join(lines)
 
 
 def _cmd_study(args) -> int:

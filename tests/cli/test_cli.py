@@ -22,6 +22,17 @@ def test_help_lists_every_command():
     assert "uniaxial" in out
 
 
+def test_study_help_lists_its_options():
+    # every --set key with its default, and the --quick value where it differs
+    from femdem.studies.reflection import FULL
+
+    rc, out, _ = run_cli("study", "reflection", "--help")
+    assert rc == 0
+    lines = out.split("study options (--set KEY=VALUE", 1)[1].splitlines()[1:]
+    assert [ln.split(" = ")[0].strip() for ln in lines if " = " in ln] == list(FULL)
+    assert "  packing = 'lattice'" in out and "  ratio = 4.0   (--quick: 3.0)" in out
+
+
 @pytest.mark.parametrize("args, message", [
     (["--poisson", "0.6"], "--poisson = 0.6: must be in [0, 0.5)"),
     (["--young", "-3e10"], "--young = -3e+10: must be > 0"),
