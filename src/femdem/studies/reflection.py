@@ -6,6 +6,12 @@ Protocol (the seed does not publish its own; this one is stated in full in docs/
   across), DE region 0 <= x <= L_de, an overlap of n in {0, 3, 6, 9} FE element layers, then FE to the end L;
   FE elements of length h = ``ratio`` mean DE diameters; one mesh and one packing for every n (the packing fills
   the DE region and the widest overlap; each coupled model keeps the spheres with x <= L_de + n h);
+- the packing (``packing``): ``lattice`` (default), an FCC lattice of equal spheres (`bar_lattice`; the seed's
+  equal radii), whose pure-DEM reference does not back-scatter, so that R is the interface's alone; or
+  ``random``, the polydisperse random packing of the concrete models (``packings`` seeds), whose reference
+  back-scatters from the part the FE replaces (docs/coupling.md §9: that energy is in R for every variant);
+- ``relaxation_factor``: r of the relaxed variants = the factor times the DE layers across the overlap
+  (`Bridging.de_layers`, the seed's rule, at 1);
 - the FE material is the DE bar's continuum: the same mass per length and the P-wave modulus of the packed bar
   (a static solve of its link network under the same lateral conditions), nu = 0.2, so that a wave the mesh
   resolves meets no impedance step (with the calibrated bulk E = 34 GPa the long pulse reflected 1 %);
