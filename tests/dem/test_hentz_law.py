@@ -152,7 +152,7 @@ def test_parameter_validation():
 
 def _law_in_python(l, m, s, p, dt, fs, normal, kappa, slip, state):
     """Interaction l of the link kernel written out in plain Python floats with the law's own functions
-    (`normal_force`, `cohesion_force`) and no fast path: the oracle of `test_kernel_is_the_law_bit_for_bit`.
+    (`normal_force`, `cohesion_force`) and no fast path: the oracle of `test_kernel_is_the_law`.
     Returns (fn, (r0, r1, r2), kappa, slip, state) after the step."""
     from femdem.dem.laws.hentz import cohesion_force
 
@@ -196,10 +196,12 @@ def _law_in_python(l, m, s, p, dt, fs, normal, kappa, slip, state):
 
 
 @pytest.mark.parametrize("amplitude", [0.02, 0.3, 0.6, 1.0])
-def test_kernel_is_the_law_bit_for_bit(amplitude):
-    """The link kernel (with its elastic fast path) gives exactly the numbers of the law written out with
+def test_kernel_is_the_law(amplitude):
+    """The link kernel (with its elastic fast path) gives the numbers of the law written out with
     `normal_force` and `cohesion_force`, link by link: elastic links (fast path), and links loaded into
-    softening, slip and rupture (full law), from a strained, partly damaged state."""
+    softening, slip and rupture (full law), from a strained, partly damaged state. The same state (intact or
+    broken) exactly; the rest to round-off: the kernel may fuse a * b + c into FMAs (`forces.CONTRACT`), plain
+    Python does not."""
     rng = np.random.default_rng(11)
     g = np.arange(4) * 0.02
     x = np.array(np.meshgrid(g, g, g, indexing="ij")).reshape(3, -1).T + rng.normal(0, 5e-4, (64, 3))
@@ -221,10 +223,15 @@ def test_kernel_is_the_law_bit_for_bit(amplitude):
     for l in intact:
         fn, r, kap, slp, st = _law_in_python(l, model, s, p, solver.dt, before["link_fs"], before["link_normal"],
                                              before["link_kappa"], before["link_slip"], before["link_state"])
-        assert (kap, slp, st) == (s.link_kappa[l], s.link_slip[l], s.link_state[l])
-        assert r == list(s.link_fs[l])
+        assert st == s.link_state[l]
+        # round-off of the geometry: a few ulps of the centre distance, times the stiffness for a force
+        a, b = model.link_pairs[l]
+        du = 16 * np.finfo(float).eps * float(np.linalg.norm(s.particle_x[b] - s.particle_x[a]))
+        df = float(model.link_kn[l]) * du + 1e-13 * (abs(fn) + max(abs(c) for c in r))
+        assert abs(kap - s.link_kappa[l]) <= du and abs(slp - s.link_slip[l]) <= du
+        np.testing.assert_allclose(s.link_fs[l], r, rtol=0, atol=df)
         n = s.link_normal[l]
-        assert list(solver.link_force[l]) == [fn * n[k] + r[k] for k in range(3)]
+        np.testing.assert_allclose(solver.link_force[l], [fn * n[k] + r[k] for k in range(3)], rtol=0, atol=df)
         elastic += before["link_slip"][l] == 0.0 and slp == 0.0 and kap * model.link_kn[l] <= model.link_fn_max[l]
     if amplitude == 0.02:
         assert elastic == len(intact)            # every link on the fast path

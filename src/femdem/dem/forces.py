@@ -22,7 +22,14 @@ _CAP_MARGIN = 1.0 - 2.0**-50      # squared shear-cap test of the elastic fast p
 _TINY_FORCE = 1e-150               # [N] above it, F_max^2 is a normal float (no underflow in that test)
 
 
-@njit(parallel=True, cache=True)
+#: the link kernel is bound by the latency of its chain of dependent multiply-adds (one link is ~100 cycles of
+#: dependent arithmetic and little memory traffic): letting LLVM fuse a * b + c into one FMA (and nothing else:
+#: no reassociation, no finite-math assumptions) makes it 12-16 % faster. Results change at round-off level only
+#: and stay deterministic and thread-count independent on a given CPU (a CPU without FMA rounds differently).
+CONTRACT = {"contract"}
+
+
+@njit(parallel=True, cache=True, fastmath=CONTRACT)
 def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
                        x, v, omega, radius, dt,
                        state, kappa, slip, fs, normal, mr,
