@@ -13,10 +13,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-#: the per-sphere kernels are bound by floating-point throughput (~18 flops per element node, scalar code):
-#: letting LLVM fuse a * b + c into one FMA (and nothing else: no reassociation, no finite-math assumptions)
-#: makes them ~20 % faster; results change at round-off level only and stay deterministic.
-CONTRACT = {"contract"}
+# the per-sphere kernels are bound by floating-point throughput (~18 flops per element node, scalar code): the
+# DEM link kernel's `CONTRACT` flag (fuse a * b + c into one FMA, nothing else) makes them ~20 % faster; results
+# change at round-off level only and stay deterministic.
+from femdem.dem.forces import CONTRACT  # re-exported for the multiplier kernels
 
 
 @njit(cache=True)
