@@ -191,34 +191,43 @@ def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations):
         assert np.abs(gw).max() < 1e-10 * np.abs(ga[3 * model.n_coupled:]).max()
 
 
-def test_fused_step_in_the_solver_follows_the_same_trajectory(compatible, block):
-    """The bench's emulation of the proposed solver hook (`Exact.step` in place of steps (3)-(5)) gives the
-    solver's own trajectory, multiplier work and constraint residual to round-off."""
-    from femdem.coupling.bench import _FusedHook
+def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible, block):
+    """The solver runs `Exact.step` (steps (3)-(5) in two passes); with the same multipliers behind an object
+    that offers `solve` only, it runs its four separate kernels. Both give the same trajectory, multiplier work
+    and constraint residual to round-off."""
+    import dataclasses
 
     br, fe, dem, _ = block
+
+    class SolveOnly:
+        calls = 0
+
+        def __init__(self, inner):
+            self.name, self.inner = inner.name, inner
+
+        def solve(self, g):
+            SolveOnly.calls += 1
+            return self.inner.solve(g)
+
     runs = []
-    for fused in (False, True):
+    for fused in (True, False):
         model = couple(fe, dem, br, multiplier="exact")
+        assert model.multiplier.fused
+        if not fused:
+            model = dataclasses.replace(model, multiplier=SolveOnly(model.multiplier))
         sol = CoupledSolver(model)
         compatible(sol, model, seed=11)
-        hook = _FusedHook(sol) if fused else None
-        if hook is not None:
-            hook.__enter__()
-        try:
-            for _ in range(60):
-                sol.step()
-        finally:
-            if hook is not None:
-                hook.__exit__(None, None, None)
+        for _ in range(60):
+            sol.step()
         runs.append((sol.fe_state.node_u.copy(), sol.dem.state.particle_x.copy(), sol.dem.state.particle_theta.copy(),
                      sol.work_de, sol.work_fe, sol.constraint_residual()))
     (ua, xa, ta, wda, wfa, ra), (ub, xb, tb, wdb, wfb, rb) = runs
+    assert SolveOnly.calls == 60                 # the second run took the four-kernel path
     for a, b in ((ua, ub), (xa, xb), (ta, tb)):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-10 * np.abs(a).max())
     scale = abs(wda) + abs(wfa) + 1e-30
     assert abs(wdb - wda) < 1e-6 * scale + 1e-20 and abs(wfb - wfa) < 1e-6 * scale + 1e-20
-    assert rb[0] < 1e-10 * np.abs(ub).max()
+    assert ra[0] < 1e-10 * np.abs(ua).max() and rb[0] < 1e-10 * np.abs(ub).max()
 
 
 def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):

@@ -6,4 +6,5 @@ Each module provides ``DESCRIPTION``, ``add_arguments(parser)`` and ``run(args) 
 BENCHES = {
     "dem": "femdem.bench.dem",
     "fem": "femdem.bench.fem",
+    "coupled": "femdem.bench.coupled",
 }
