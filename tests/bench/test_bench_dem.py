@@ -64,8 +64,10 @@ def test_every_link_is_strained_and_none_breaks(capsys, pack):
 
 
 def test_results_are_bitwise_identical_whatever_the_thread_count(capsys, pack, monkeypatch):
-    monkeypatch.setattr("femdem.threads.SERIAL_BELOW", 0)   # the small test packing would otherwise run serially
     limit = numba.config.NUMBA_NUM_THREADS
+    if limit < 2:
+        pytest.skip("one Numba thread only: nothing to compare")
+    monkeypatch.setattr("femdem.threads.SERIAL_BELOW", 0)   # the small test packing would otherwise run serially
     saved = numba.get_num_threads()
     try:
         sums = {t: _bench(capsys, pack[0], "--threads", str(t))["checksum"] for t in sorted({1, min(2, limit), limit})}

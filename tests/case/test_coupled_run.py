@@ -115,7 +115,7 @@ def test_overlap_without_spheres(tmp_path, capsys):
     text = COUPLED_CASE.replace('region = { shape = "box", lo = [0.03, 0.01, 0.0], hi = [0.07, 0.05, 0.02] }',
                                 'region = { shape = "box", lo = [0.036, 0.016, 0.0], hi = [0.064, 0.044, 0.02] }')
     err = _bad(tmp_path, capsys, text)
-    assert "overlap contains no sphere" in err or "no sphere" in err, err
+    assert "overlap contains no sphere" in err, err
 
 
 def test_impactor_on_the_fe_surface(tmp_path):

@@ -16,7 +16,7 @@ def run_cli(*args):
 def test_help_lists_every_command():
     rc, out, _ = run_cli("--help")
     assert rc == 0
-    for cmd in ("demo", "study", "calibrate", "pack", "bench"):
+    for cmd in ("run", "demo", "study", "calibrate", "pack", "bench"):
         assert cmd in out
     rc, out, _ = run_cli("study", "--help")
     assert "uniaxial" in out

@@ -213,7 +213,11 @@ def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible,
     for fused in (True, False):
         model = couple(fe, dem, br, multiplier="exact")
         assert model.multiplier.fused
-        if not fused:
+        if fused:
+            exact, steps = model.multiplier, []
+            real_step = exact.step
+            exact.step = lambda *a: steps.append(1) or real_step(*a)     # count the solver's calls
+        else:
             model = dataclasses.replace(model, multiplier=SolveOnly(model.multiplier))
         sol = CoupledSolver(model)
         compatible(sol, model, seed=11)
@@ -222,7 +226,7 @@ def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible,
         runs.append((sol.fe_state.node_u.copy(), sol.dem.state.particle_x.copy(), sol.dem.state.particle_theta.copy(),
                      sol.work_de, sol.work_fe, sol.constraint_residual()))
     (ua, xa, ta, wda, wfa, ra), (ub, xb, tb, wdb, wfb, rb) = runs
-    assert SolveOnly.calls == 60                 # the second run took the four-kernel path
+    assert len(steps) == 60 and SolveOnly.calls == 60     # run 1 took the fused step, run 2 the four kernels
     for a, b in ((ua, ub), (xa, xb), (ta, tb)):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-10 * np.abs(a).max())
     scale = abs(wda) + abs(wfa) + 1e-30

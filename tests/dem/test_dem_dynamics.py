@@ -75,14 +75,17 @@ def test_unlinked_spheres_collide_in_compression_only():
 
 
 def test_results_do_not_depend_on_thread_count(monkeypatch):
+    import numba
     from numba import get_num_threads, set_num_threads
 
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one Numba thread only: nothing to compare")
     monkeypatch.setattr("femdem.threads.SERIAL_BELOW", 0)   # small as it is, run this block on every thread
     model = block(n_side=4, tensile_strength=2e6, cohesion=2e6)
     out = []
     saved = get_num_threads()
     try:
-        for threads in (1, saved):
+        for threads in (1, numba.config.NUMBA_NUM_THREADS):
             set_num_threads(threads)
             solver = DEMSolver(model)
             rng = np.random.default_rng(5)

@@ -78,6 +78,8 @@ def test_radii_follow_the_spread(box_packing):
 
 
 def test_same_seed_same_packing_bitwise_any_thread_count():
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one Numba thread only: nothing to compare")
     box = Box.from_size((0.016, 0.016, 0.016))  # small enough to jam once: exercises sphere removal too
     numba.set_num_threads(1)
     try:

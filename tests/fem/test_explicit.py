@@ -6,8 +6,9 @@ import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 
 from femdem.fem import (Damping, Fixed, FEState, FEWork, NodalForce, PrescribedVelocity, Pressure, box_mesh,
-                        build_model, commit, constant, critical_time_step, face_set, node_set, on_plane,
-                        stable_time_step, step, stiffness_matrix, total_force, trial_displacement)
+                        build_model, constant, critical_time_step, face_set, node_set, on_plane,
+                        stable_time_step, step, stiffness_matrix)
+from femdem.fem.explicit import fe_internal_force
 from femdem.fem.verification import cantilever_frequency, energy_drift, energy_history
 
 from conftest import CONCRETE, distorted_box
@@ -117,23 +118,41 @@ def test_pressure_resultant_and_distribution():
     np.testing.assert_allclose(g.sum(axis=0), [0, 0, 2e5 * 1.0 * 0.6], rtol=1e-14, atol=1e-6)
 
 
-def test_split_step_equals_step():
-    """total_force + trial_displacement + commit (the coupling's path) is bitwise the same as step()."""
+def test_step_is_the_damped_central_difference():
+    """`step` against the textbook central difference with Rayleigh damping, written here from a stiffness
+    matrix built column by column from the internal force (the model is linear):
+    v+ = ((1 - a dt/2) v- + dt M^-1 (f_ext - K (u + beta v-))) / (1 + a dt/2), u+ = u + dt v+, held dofs fixed."""
     mesh = distorted_box(counts=(3, 2, 2))
+    a_m, beta = 10.0, 1e-7
     model = build_model(mesh, CONCRETE, fixed=[Fixed(node_set(mesh, on_plane(0, 0.0)))],
-                        damping=Damping(mass=10.0, stiffness=1e-7))
-    a, b = FEState.zeros(model), FEState.zeros(model)
-    a.node_u[:] = b.node_u[:] = _smooth_field(mesh.node_x)
-    wa, wb = FEWork.for_model(model), FEWork.for_model(model)
+                        damping=Damping(mass=a_m, stiffness=beta))
+    work = FEWork.for_model(model)
+    n = 3 * mesh.n_nodes
+    K = np.empty((n, n))
+    f = np.empty((mesh.n_nodes, 3))
+    for k in range(n):
+        e = np.zeros(n)
+        e[k] = 1.0
+        fe_internal_force(model, e.reshape(-1, 3), f, work)
+        K[:, k] = f.reshape(-1)
+    np.testing.assert_allclose(K, K.T, atol=1e-9 * np.abs(K).max())      # a linear elastic stiffness
+    held = np.zeros(n, bool)
+    held[model.bc_fixed_dofs] = True
+    m = np.repeat(model.node_mass, 3)
+    state = FEState.zeros(model)
+    state.node_u[:] = _smooth_field(mesh.node_x)
+    state.node_u.reshape(-1)[held] = 0.0
+    u, v = state.node_u.reshape(-1).copy(), np.zeros(n)
     dt = stable_time_step(model)
-    u_trial = np.empty_like(a.node_u)
     for _ in range(20):
-        step(model, a, dt, wa)
-        trial_displacement(model, b, total_force(model, b, wb), dt, u_trial)
-        commit(b, u_trial, dt)
-    np.testing.assert_array_equal(a.node_u, b.node_u)
-    np.testing.assert_array_equal(a.node_v, b.node_v)
-    assert a.time == b.time
+        step(model, state, dt, work)
+        v = ((1 - 0.5 * a_m * dt) * v + dt * (-(K @ (u + beta * v))) / m) / (1 + 0.5 * a_m * dt)
+        v[held] = 0.0
+        u = u + dt * v
+    scale = np.abs(u).max()
+    np.testing.assert_allclose(state.node_u.reshape(-1), u, rtol=0, atol=1e-10 * scale)
+    np.testing.assert_allclose(state.node_v.reshape(-1), v, rtol=0, atol=1e-10 * np.abs(v).max())
+    assert np.abs(u - state.node_u.reshape(-1)).max() < 1e-6 * np.abs(u - _smooth_field(mesh.node_x).reshape(-1)).max()
 
 
 def test_cantilever_first_bending_frequency():

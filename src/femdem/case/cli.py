@@ -7,7 +7,7 @@ from pathlib import Path
 
 
 def register(sub, add_common):
-    p = sub.add_parser("run", help="run a case file (DEM-only or FE-only today)",
+    p = sub.add_parser("run", help="run a case file (DEM, FE or coupled FE/DEM)",
                        description="Run a TOML case (docs/case-reference.md). Outputs go to --out (default "
                        "./<case name>/): summary.json, case.toml (resolved), history.csv, run.log, ParaView "
                        "series (*.pvd) and checkpoint.npz. SI units.")

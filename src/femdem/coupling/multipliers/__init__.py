@@ -12,7 +12,7 @@ alpha-weighted FE nodal masses (per dof).
 ========================  ======================================================================
 name                      multipliers
 ========================  ======================================================================
-``exact``                 S lambda = g, sparse LU factorised once (`exact.Exact`)
+``exact``                 S lambda = g exactly (Woodbury, overlap Cholesky; `exact.Exact`)
 ``diagonal``              lambda = g / rowsum(S) (`diagonal.Diagonal`)
 ``relaxed``               exact / r (`relaxed.Relaxed`)
 ``relaxed_diagonal``      diagonal / r
