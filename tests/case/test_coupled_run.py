@@ -101,6 +101,7 @@ def _bad(tmp_path, capsys, text):
     ('region = { shape = "box", lo = [0.035, 0.015, 0.0], hi = [0.065, 0.045, 0.02] }', "core_factor = 3.0",
      "coupling.region: the default DE core (half-width 0.084 m"),
     ('layers = 1', 'layers = 1\nmultiplier = "lagrange"', 'coupling.multiplier = "lagrange": must be one of'),
+    ('layers = 1', 'layers = 1\nrelaxation_profile = "cubic"', 'coupling.relaxation_profile = "cubic": must be one of'),
     ('[impactor]\nradius = 0.008\ndensity = 7800.0', '[impactor]\nradius = 0.008\ndensity = 7800.0\nmass = 1.0',
      "impactor.mass = 1: give either `mass` or `density`, not both"),
 ])
@@ -116,6 +117,24 @@ def test_overlap_without_spheres(tmp_path, capsys):
                                 'region = { shape = "box", lo = [0.036, 0.016, 0.0], hi = [0.064, 0.044, 0.02] }')
     err = _bad(tmp_path, capsys, text)
     assert "overlap contains no sphere" in err, err
+
+
+def test_relaxation_profile_from_the_case(tmp_path):
+    """`coupling.relaxation_profile = "linear"` reaches the coupled model: with relaxed_diagonal multipliers the
+    run differs from the uniform profile's, and the resolved case records it."""
+    outs = {}
+    for profile in ("uniform", "linear"):
+        case = tmp_path / f"{profile}.toml"
+        case.write_text(COUPLED_CASE)
+        out = tmp_path / profile
+        assert main(["run", str(case), "--out", str(out), "--quiet", "--set", "coupling.multiplier=\"relaxed_diagonal\"",
+                     "--set", f"coupling.relaxation_profile=\"{profile}\""]) == 0
+        resolved = tomllib.loads((out / "case.toml").read_text())
+        assert resolved["coupling"]["relaxation_profile"] == profile
+        outs[profile] = read_history(out / "history.csv")
+    u, lin = outs["uniform"], outs["linear"]
+    assert u["multiplier_work"][-1] < 0 and lin["multiplier_work"][-1] < 0       # both relax, so dissipate
+    assert u["multiplier_work"][-1] != lin["multiplier_work"][-1]
 
 
 def test_impactor_on_the_fe_surface(tmp_path):

@@ -20,10 +20,31 @@ def test_every_schema_key_is_documented():
     from femdem.case.reference import SECTIONS
 
     documented = {m for _, m, _ in SECTIONS}
-    for model in (S.DEM, S.Packing, S.FEM, S.FEBox, S.Pressure, S.Support, S.Velocity, S.Region, S.Output, S.Run):
-        assert model in documented
+    # every table of the schema, found by walking the field types from the top level (a hand-written list
+    # missed [coupling] and [impactor] when they were added)
+    models, todo = set(), [S.Case]
+    while todo:
+        model = todo.pop()
+        for field in model.model_fields.values():
+            for t in _models_in(field.annotation):
+                if t not in models:
+                    models.add(t)
+                    todo.append(t)
+    assert {S.Coupling, S.Impactor, S.Monitor, S.DEM, S.FEM, S.Run} <= models
+    for model in models:
+        assert model in documented, f"{model.__name__} has no section in docs/case-reference.md"
         for name, field in model.model_fields.items():
             assert field.description, f"{model.__name__}.{name} has no description"
+
+
+def _models_in(annotation):
+    import typing
+
+    from pydantic import BaseModel
+
+    if isinstance(annotation, type) and issubclass(annotation, BaseModel):
+        return [annotation]
+    return [m for a in typing.get_args(annotation) for m in _models_in(a)]
 
 
 @pytest.mark.parametrize("name", sorted(p.name for p in (ROOT / "examples").glob("*.toml")))

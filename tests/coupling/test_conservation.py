@@ -6,10 +6,11 @@ import pytest
 from femdem.coupling import MULTIPLIERS, CoupledSolver, couple
 
 
-@pytest.mark.parametrize("name", MULTIPLIERS)
-def test_momentum_is_conserved(compatible, block, name):
+@pytest.mark.parametrize("name, profile", [(m, "uniform") for m in MULTIPLIERS]
+                         + [("relaxed_diagonal", "linear"), ("penalty", "linear")])
+def test_momentum_is_conserved(compatible, block, name, profile):
     br, fe, dem, mat = block
-    model = couple(fe, dem, br, multiplier=name)
+    model = couple(fe, dem, br, multiplier=name, relaxation_profile=profile)
     sol = CoupledSolver(model)
     compatible(sol, model, seed=7)
     sol.dem.state.particle_v[model.coupled] += 0.3      # an incompatible kick: the multipliers must act
@@ -39,9 +40,10 @@ def test_exact_conserves_energy(compatible, block):
     assert min(energies[-1][k] for k in ("fe_kinetic", "fe_elastic", "de_kinetic", "de_elastic")) > 0
 
 
-def test_relaxed_multipliers_dissipate_and_the_books_balance(compatible, block):
+@pytest.mark.parametrize("profile", ["uniform", "linear"])
+def test_relaxed_multipliers_dissipate_and_the_books_balance(compatible, block, profile):
     br, fe, dem, mat = block
-    model = couple(fe, dem, br, multiplier="relaxed_diagonal")
+    model = couple(fe, dem, br, multiplier="relaxed_diagonal", relaxation_profile=profile)
     sol = CoupledSolver(model)
     compatible(sol, model, seed=2)
     sol.step(record=True)

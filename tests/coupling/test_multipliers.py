@@ -234,11 +234,12 @@ def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible,
     assert ra[0] < 1e-10 * np.abs(ua).max() and rb[0] < 1e-10 * np.abs(ub).max()
 
 
-def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block):
+@pytest.mark.parametrize("profile", ["uniform", "linear"])
+def test_relaxed_diagonal_equals_per_dof_penalty(compatible, block, profile):
     br, fe, dem, _ = block
     runs = []
     for name in ("relaxed_diagonal", "penalty"):
-        model = couple(fe, dem, br, multiplier=name)
+        model = couple(fe, dem, br, multiplier=name, relaxation_profile=profile)
         sol = CoupledSolver(model)
         compatible(sol, model, seed=5)
         for _ in range(100):
@@ -273,6 +274,39 @@ def test_relaxation_defaults_to_de_layers(compatible, block):
     lam_e = couple(fe, dem, br, multiplier="exact").multiplier
     g = np.ones(model.G.shape[0]) * 1e-9
     np.testing.assert_allclose(model.multiplier.solve(g), lam_e.solve(g) / br.de_layers, rtol=1e-12)
+
+
+def test_relaxation_profiles():
+    from femdem.coupling.solver import relaxation_per_sphere
+
+    alpha = np.linspace(0.0, 1.0, 1001)
+    np.testing.assert_array_equal(relaxation_per_sphere(12.0, alpha), 12.0)
+    r = relaxation_per_sphere(12.0, alpha, "linear")
+    assert r[0] == 23.0 and r[-1] == 1.0 and np.all(np.diff(r) < 0)      # 2 r - 1 at the DE edge, 1 at the FE edge
+    assert r.mean() == pytest.approx(12.0, rel=1e-12)                    # the same mean as uniform r
+    np.testing.assert_array_equal(relaxation_per_sphere(1.0, alpha, "linear"), 1.0)   # r = 1: no relaxation
+    with pytest.raises(InputError, match="coupling.relaxation_profile = 'cubic': must be one of uniform, linear"):
+        relaxation_per_sphere(12.0, alpha, "cubic")
+
+
+@pytest.mark.parametrize("rotations", [True, False])
+def test_linear_profile_divides_each_row_by_its_spheres_r(compatible, block, rotations):
+    from femdem.coupling.solver import relaxation_per_sphere
+
+    br, fe, dem, _ = block
+    uniform = couple(fe, dem, br, multiplier="relaxed", rotations=rotations)
+    linear = couple(fe, dem, br, multiplier="relaxed", rotations=rotations, relaxation_profile="linear")
+    assert linear.relaxation == uniform.relaxation == pytest.approx(br.de_layers)
+    assert linear.relaxation_profile == "linear" and uniform.relaxation_profile == "uniform"
+    r_c = relaxation_per_sphere(br.de_layers, br.particle_alpha[br.coupled], "linear")
+    assert 1.0 <= r_c.min() < r_c.max() <= 2.0 * br.de_layers - 1.0
+    g = np.random.default_rng(4).standard_normal(uniform.G.shape[0]) * 1e-9
+    lam_u = uniform.multiplier.solve(g).copy()
+    lam_l = linear.multiplier.solve(g)
+    # both divide the same exact multipliers: by r, or by the r of the row's sphere (translations, rotations)
+    rows = np.tile(np.repeat(r_c, 3), 2 if rotations else 1)
+    np.testing.assert_allclose(lam_l * rows, lam_u * uniform.relaxation, rtol=1e-12,
+                               atol=1e-12 * np.abs(lam_u).max() * uniform.relaxation)
 
 
 def test_unknown_multiplier(compatible, block):

@@ -88,6 +88,13 @@ def test_reflection_quick(tmp_path):
     assert abs(low["exact"]) < 0.01
     assert 0.0 < low["diagonal"] < 0.1
     assert low["diagonal"] < min(low["relaxed"], low["relaxed_diagonal"]) < 0.5
+    # beyond the seed: the same mean r, varying linearly across the overlap, absorbs more (quick, n = 3:
+    # relaxed 23 -> 50 %, relaxed_diagonal 60 -> 84 %) for no more low-frequency loss (0.23 -> 0.13 %,
+    # 0.252 -> 0.257 %); at n = 0 (r = 1) it is the uniform profile
+    assert att["relaxed_linear"]["3"] > att["relaxed"]["3"] + 15.0
+    assert att["relaxed_diagonal_linear"]["3"] > att["relaxed_diagonal"]["3"] + 15.0
+    assert low["relaxed_linear"] < low["relaxed"] and low["relaxed_diagonal_linear"] < 1.1 * low["relaxed_diagonal"]
+    assert refl["relaxed_diagonal_linear"]["0"] == refl["relaxed_diagonal"]["0"]
     for f in ("table.md", "energy_histories.png", "attenuation.png", "history.csv"):
         assert (out / f).exists()
 

@@ -341,7 +341,8 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                              velocities=velocities, pressures=pressures, damping=damping)
     except InputError as exc:
         raise InputError(f"{src}: {exc}") from None
-    kw = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations}
+    kw = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations,
+          "relaxation_profile": cs.relaxation_profile}
     try:
         model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
         dt_crit = min(model.dt_fe, model.dt_de)

@@ -20,7 +20,8 @@ SECTIONS = [
     ("[fem]", S.FEM, "table"), ("[fem.box]", S.FEBox, "table"), ("[[fem.pressure]]", S.Pressure, "array of tables"),
     ("[[supports]]", S.Support, "array of tables"), ("velocity = { x = .., y = .., z = .. }", S.Velocity, "inline table"),
     ("region = { shape = .., ... }", S.Region, "inline table"),
-    ("[output]", S.Output, "table"), ("[run]", S.Run, "table"),
+    ("[coupling]", S.Coupling, "table"), ("[impactor]", S.Impactor, "table"),
+    ("[output]", S.Output, "table"), ("[[output.monitors]]", S.Monitor, "array of tables"), ("[run]", S.Run, "table"),
 ]
 
 
@@ -114,8 +115,7 @@ def reference() -> str:
         "`--set` values are TOML (`--set run.duration=2e-4`, `--set supports.0.velocity.z=-1.0`).",
         "",
         f"Top level: {_doc(S.Case)} Sections: "
-        + ", ".join(f"`{name}`" for name in S.Case.model_fields) + ". The bridging-domain `[coupling]` and the "
-        "`[impactor]` are not available yet; a case that has them is rejected as having an unknown section.",
+        + ", ".join(f"`{name}`" for name in S.Case.model_fields) + ".",
         "",
     ]
     for header, model, kind in SECTIONS:

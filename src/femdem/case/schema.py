@@ -222,6 +222,9 @@ class Coupling(Section):
         "exact", doc="how the multipliers are solved (docs/coupling.md §4)")
     relaxation: float | None = F(None, doc="r of the relaxed and penalty variants (default: the number of DE "
                                  "layers across the overlap)", ge=1)
+    relaxation_profile: Literal["uniform", "linear"] = F(
+        "uniform", doc="how r varies across the overlap: `uniform` (the seed), or `linear`, from 2 r - 1 at the DE "
+        "edge to 1 at the FE edge, the same mean (less spurious reflection: docs/coupling.md §9)")
     rotations: bool = F(True, doc="tie the sphere rotations to 1/2 curl u as well as the translations")
     floor: float = F(1e-3, doc="floor of the weights alpha and 1 - alpha (no mass vanishes)", gt=0, lt=0.5)
     stress_warning: bool = F(True, doc="warn when an FE element's largest principal stress passes the concrete "

@@ -37,6 +37,25 @@ from femdem.solver.timestep import dem_critical_step
 #: default safety factor on the smaller critical step of the two regions
 SAFETY = 0.8
 
+#: how the relaxation r of the relaxed and penalty variants varies across the overlap (docs/coupling.md §4)
+RELAXATION_PROFILES = ("uniform", "linear")
+
+
+def relaxation_per_sphere(r: float, alpha: np.ndarray, profile: str = "uniform") -> np.ndarray:
+    """r of each coupled sphere (alpha: its alpha, 0 on the DE side of the overlap, 1 on the FE side).
+
+    ``uniform``: r everywhere (the seed). ``linear``: r_j = 1 + 2 (r - 1) (1 - alpha_j): 2 r - 1 at the DE
+    edge of the overlap, 1 (no relaxation) at its FE edge, the same mean r over spheres spread evenly across
+    it. The spheres that meet the wave first are the freest, and the relaxation dies out where the DE weight
+    does.
+    """
+    if profile not in RELAXATION_PROFILES:
+        raise InputError(f"coupling.relaxation_profile = {profile!r}: must be one of {', '.join(RELAXATION_PROFILES)}")
+    alpha = np.asarray(alpha, dtype=float)
+    if profile == "uniform":
+        return np.full(alpha.shape, float(r))
+    return 1.0 + 2.0 * (float(r) - 1.0) * np.clip(1.0 - alpha, 0.0, 1.0)
+
 
 @dataclass(frozen=True, eq=False)
 class CoupledModel:
@@ -49,7 +68,8 @@ class CoupledModel:
     coupled : (n_dr,) coupled spheres
     rotations : tie the rotations theta_j = H u as well as the translations
     multiplier : Multiplier (built for this dt)
-    relaxation : r of the relaxed and penalty variants
+    relaxation : r of the relaxed and penalty variants (its mean, with relaxation_profile ``linear``)
+    relaxation_profile : ``uniform`` or ``linear`` (`relaxation_per_sphere`)
     dt, dt_fe, dt_de : the global step and both regions' critical steps [s]
     """
 
@@ -70,6 +90,7 @@ class CoupledModel:
     fe_inv_mass: np.ndarray      # (3 n_nodes,)
     ops: StructuredG             # the same G per coupled sphere (element nodes, N, grad N) for the kernels
     de_inv_mass: np.ndarray      # (n_c,) translations then rotations of the coupled spheres
+    relaxation_profile: str = "uniform"
 
     @property
     def n_coupled(self) -> int:
@@ -90,10 +111,11 @@ def build_parts(bridging: Bridging, material, params, *, density: float, **fe_kw
 
 def couple(fe: FEModel, dem: DEMModel, bridging: Bridging, *, multiplier: str = "exact",
            relaxation: float | None = None, rotations: bool = True, dt: float | None = None,
-           safety: float = SAFETY) -> CoupledModel:
+           safety: float = SAFETY, relaxation_profile: str = "uniform") -> CoupledModel:
     """Assemble the coupling of `fe` and `dem` over `bridging` (see the module docstring).
 
     relaxation : r of ``relaxed``, ``relaxed_diagonal`` and ``penalty*`` (default: ``bridging.de_layers``, at least 1)
+    relaxation_profile : ``uniform`` (r at every coupled sphere) or ``linear`` (`relaxation_per_sphere`)
     rotations : False ties the translations only
     dt : global step; default `safety` x the smaller critical step
     """
@@ -115,12 +137,17 @@ def couple(fe: FEModel, dem: DEMModel, bridging: Bridging, *, multiplier: str = 
     if rotations:
         de_inv = np.concatenate([de_inv, np.repeat(1.0 / dem.particle_inertia[c], 3)])
     r = max(1.0, bridging.de_layers) if relaxation is None else float(relaxation)
+    if not r >= 1.0:
+        raise InputError(f"coupling.relaxation = {r:g}: must be >= 1")
+    r_c = relaxation_per_sphere(r, bridging.particle_alpha[c], relaxation_profile)
+    r_rows = np.tile(np.repeat(r_c, 3), 2 if rotations else 1)      # the rows of G: translations, rotations
     ops = StructuredG(fe, bridging.coupled_elem, bridging.coupled_xi, rotations)
-    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r, n_translation=3 * len(c), ops=ops)
+    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r if relaxation_profile == "uniform" else r_rows,
+                              n_translation=3 * len(c), ops=ops)
     mult = make_multiplier(multiplier, system)
     return CoupledModel(fe=fe, dem=dem, bridging=bridging, K=K, H=H, G=G, GT=G.T.tocsr(), coupled=c,
                         rotations=rotations, multiplier=mult, relaxation=r, dt=float(dt), dt_fe=dt_fe, dt_de=dt_de,
-                        fe_inv_mass=fe_inv, de_inv_mass=de_inv, ops=ops)
+                        fe_inv_mass=fe_inv, de_inv_mass=de_inv, ops=ops, relaxation_profile=relaxation_profile)
 
 
 class CoupledSolver:

@@ -12,6 +12,9 @@ Protocol (the seed does not publish its own; this one is stated in full in docs/
   back-scatters from the part the FE replaces (docs/coupling.md §9: that energy is in R for every variant);
 - ``relaxation_factor``: r of the relaxed variants = the factor times the DE layers across the overlap
   (`Bridging.de_layers`, the seed's rule, at 1);
+- variants: the seed's four (``exact``, ``diagonal``, ``relaxed``, ``relaxed_diagonal``) and, beyond the seed,
+  ``relaxed_linear`` and ``relaxed_diagonal_linear``: the same r in the mean, varying linearly across the
+  overlap from 2 r - 1 at its DE edge to 1 at its FE edge (`coupling.relaxation_profile = "linear"`);
 - the FE material is the DE bar's continuum: the same mass per length and the P-wave modulus of the packed bar
   (a static solve of its link network under the same lateral conditions), nu = 0.2, so that a wave the mesh
   resolves meets no impedance step (with the calibrated bulk E = 34 GPa the long pulse reflected 1 %);
@@ -59,6 +62,10 @@ from femdem.studies.options import with_defaults
 DESCRIPTION = "spurious reflection at the FE/DE overlap against its width (the seed's Table 1)"
 
 METHODS = ("exact", "diagonal", "relaxed", "relaxed_diagonal")
+#: beyond the seed: the relaxed variants with r varying linearly across the overlap (the same mean r,
+#: `femdem.coupling.solver.relaxation_per_sphere`)
+LINEAR = ("relaxed_linear", "relaxed_diagonal_linear")
+STUDIED = METHODS + LINEAR
 SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0, 56, 82, 84],
               "relaxed_diagonal": [0, 94, 96, 98]}
 
@@ -191,6 +198,9 @@ class Bar:
         if method.endswith("_translations"):             # tie the translations only
             return couple(fe, dem, br, multiplier=method[:-len("_translations")], rotations=False, dt=dt,
                           relaxation=r)
+        if method.endswith("_linear"):                   # r varying linearly across the overlap, the same mean
+            return couple(fe, dem, br, multiplier=method[:-len("_linear")], dt=dt, relaxation=r,
+                          relaxation_profile="linear")
         return couple(fe, dem, br, multiplier=method, dt=dt, relaxation=r)
 
     def pure_dem(self):
@@ -354,7 +364,7 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
             early[m][n] = _diff_energy(Kp, mass6, snaps[k_e], ref[k_e]) / e_inc
             loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
             for k in sorted(snaps):
-                hist_rows.append((label, bar.opts["seed"], n, METHODS.index(m) if m in METHODS else -1, k * dt,
+                hist_rows.append((label, bar.opts["seed"], n, STUDIED.index(m) if m in STUDIED else -1, k * dt,
                                   _diff_energy(Kp, mass6, snaps[k], ref[k]) / e_inc))
     info = {"dt": dt, "pulse_duration": T, "steps": n_steps, "incident_energy": e_inc,
             "measure_time": {str(n): t_m[n] for n in layers},
@@ -383,33 +393,33 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     t0 = time.perf_counter()
     layers = opts["layer_list"]
     rows: list = []
-    refl, loss, per = packing_runs(opts, layers, METHODS + ("exact_translations",), opts["pulse"], "high", rows)
-    low_refl, low_loss, low_per = packing_runs(opts, layers, METHODS, opts["low_pulse"], "low", rows)
+    refl, loss, per = packing_runs(opts, layers, STUDIED + ("exact_translations",), opts["pulse"], "high", rows)
+    low_refl, low_loss, low_per = packing_runs(opts, layers, STUDIED, opts["low_pulse"], "low", rows)
     bar, info, low_info = per[0][0], per[0][3], low_per[0][3]
-    att = attenuation(refl, METHODS, layers)
-    early = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in per])) for n in layers} for m in METHODS}
+    att = attenuation(refl, STUDIED, layers)
+    early = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in per])) for n in layers} for m in STUDIED}
     table = lambda d, methods: {m: {str(n): d[m][n] for n in layers} for m in methods}
-    per_packing = {str(p[0].opts["seed"]): {"attenuation_percent": attenuation(p[1], METHODS, layers),
-                                            "reflected_fraction": table(p[1], METHODS),
-                                            "low_frequency_loss_percent": table(q[2], METHODS),
+    per_packing = {str(p[0].opts["seed"]): {"attenuation_percent": attenuation(p[1], STUDIED, layers),
+                                            "reflected_fraction": table(p[1], STUDIED),
+                                            "low_frequency_loss_percent": table(q[2], STUDIED),
                                             "early_attenuation_percent": attenuation(p[3]["early_reflected"],
-                                                                                     METHODS, layers),
+                                                                                     STUDIED, layers),
                                             "trailing_energy_fraction": p[3]["trailing_energy_fraction"]}
                    for p, q in zip(per, low_per)}
     summary = {
         "attenuation_percent": att,
-        "reflected_fraction": table(refl, METHODS),
-        "low_frequency_loss_percent": table(low_loss, METHODS),
-        "low_frequency_reflected_fraction": table(low_refl, METHODS),
+        "reflected_fraction": table(refl, STUDIED),
+        "low_frequency_loss_percent": table(low_loss, STUDIED),
+        "low_frequency_reflected_fraction": table(low_refl, STUDIED),
         "translations_only_reflected_fraction": {str(n): refl["exact_translations"][n] for n in layers},
         "high_frequency_loss_percent": table(loss, refl),
         # the main pulse only: R at each overlap's own t_e = (L_de + 2 n h + c T + 2 h) / c
-        "early_reflected_fraction": table(early, METHODS),
-        "early_attenuation_percent": attenuation(early, METHODS, layers),
+        "early_reflected_fraction": table(early, STUDIED),
+        "early_attenuation_percent": attenuation(early, STUDIED, layers),
         "seed_attenuation_percent": SEED_TABLE,
         "attenuation_spread_percent": {m: {str(n): float(np.std([v["attenuation_percent"][m][str(n)]
                                                                 for v in per_packing.values()]))
-                                           for n in layers} for m in METHODS},
+                                           for n in layers} for m in STUDIED},
         "per_packing": per_packing,
         "protocol": {"packing": opts["packing"], "fe_over_de_size_ratio": opts["ratio"], "element_length": bar.h,
                      "mean_diameter": bar.D, "packings": opts["packings"],
@@ -440,17 +450,17 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
             except InputError as exc:
                 sens[label] = {"skipped": str(exc)}
                 continue
-            r_s, _, p_s = packing_runs(o, n_s, METHODS, o["pulse"], label, [])
-            _, low_s, _ = packing_runs(o, n_s, METHODS, o["low_pulse"], label, [])
-            e_s = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in p_s])) for n in n_s} for m in METHODS}
-            sens[label] = {"attenuation_percent": attenuation(r_s, METHODS, n_s),
-                           "early_attenuation_percent": attenuation(e_s, METHODS, n_s),
+            r_s, _, p_s = packing_runs(o, n_s, STUDIED, o["pulse"], label, [])
+            _, low_s, _ = packing_runs(o, n_s, STUDIED, o["low_pulse"], label, [])
+            e_s = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in p_s])) for n in n_s} for m in STUDIED}
+            sens[label] = {"attenuation_percent": attenuation(r_s, STUDIED, n_s),
+                           "early_attenuation_percent": attenuation(e_s, STUDIED, n_s),
                            "trailing_energy_fraction": float(np.mean([p[3]["trailing_energy_fraction"] for p in p_s])),
-                           "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in METHODS},
-                           "low_frequency_loss_percent": {m: {str(n): low_s[m][n] for n in n_s} for m in METHODS},
+                           "reflected_fraction": {m: {str(n): r_s[m][n] for n in n_s} for m in STUDIED},
+                           "low_frequency_loss_percent": {m: {str(n): low_s[m][n] for n in n_s} for m in STUDIED},
                            "attenuation_spread_percent": {
-                               m: {str(n): float(np.std([attenuation(p[1], METHODS, n_s)[m][str(n)] for p in p_s]))
-                                   for n in n_s} for m in METHODS}}
+                               m: {str(n): float(np.std([attenuation(p[1], STUDIED, n_s)[m][str(n)] for p in p_s]))
+                                   for n in n_s} for m in STUDIED}}
         summary["sensitivity"] = sens
     summary["seconds"] = time.perf_counter() - t0
     _write(outdir, summary, rows, layers, opts)
@@ -486,10 +496,10 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
               "deviation of the per-packing attenuations), seed's Table 1 in brackets"), "",
              "| method | " + " | ".join(f"n = {n}" for n in layers) + " |",
              "|---|" + "---|" * len(layers)]
-    for m in METHODS:
+    for m in STUDIED:
         cells = []
         for n in layers:
-            seed = SEED_TABLE[m][[0, 3, 6, 9].index(n)] if n in (0, 3, 6, 9) else None
+            seed = SEED_TABLE[m][[0, 3, 6, 9].index(n)] if n in (0, 3, 6, 9) and m in SEED_TABLE else None
             s = f" (seed {seed} %)" if seed is not None else ""
             cells.append(f"{att[m][str(n)]:.1f} +- {spread[m][str(n)]:.1f} %{s}, R = {refl[m][str(n)]:.2e}")
         lines.append(f"| {m} | " + " | ".join(cells) + " |")
@@ -498,14 +508,14 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
     lines.append("")
     lines.append("| method | " + " | ".join(f"n = {n}" for n in layers) + " |")
     lines.append("|---|" + "---|" * len(layers))
-    for m in METHODS:
+    for m in STUDIED:
         lines.append(f"| {m} | " + " | ".join(f"{summary['early_attenuation_percent'][m][str(n)]:.1f} %, R = "
                                                f"{summary['early_reflected_fraction'][m][str(n)]:.2e}"
                                                for n in layers) + " |")
     lines.append("")
     lines.append("| method (long pulse) | " + " | ".join(f"loss n = {n}" for n in layers) + " |")
     lines.append("|---|" + "---|" * len(layers))
-    for m in METHODS:
+    for m in STUDIED:
         lines.append(f"| {m} | " + " | ".join(f"{summary['low_frequency_loss_percent'][m][str(n)]:.3f} %"
                                                for n in layers) + " |")
     (outdir / "table.md").write_text("\n".join(lines) + "\n")
@@ -520,7 +530,7 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
     fig, axes = plt.subplots(1, len(layers), figsize=(3.2 * len(layers), 3.2), squeeze=False)
     for j, n in enumerate(layers):
         ax = axes[0, j]
-        for mi, m in enumerate(METHODS):
+        for mi, m in enumerate(STUDIED):
             pts = [(t, e) for lab, seed, nn, mm, t, e in rows
                    if lab == "high" and seed == opts["seed"] and nn == n and mm == mi]
             if pts:
@@ -540,6 +550,9 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
         ax.errorbar(layers, [att[m][str(n)] for n in layers], yerr=[spread[m][str(n)] for n in layers],
                     fmt="o-", capsize=2, label=f"{m} (femdem)")
         ax.plot([0, 3, 6, 9], SEED_TABLE[m], "x:", color=ax.lines[-1].get_color(), label=f"{m} (seed)")
+    for m in LINEAR:
+        ax.errorbar(layers, [att[m][str(n)] for n in layers], yerr=[spread[m][str(n)] for n in layers],
+                    fmt="s--", capsize=2, label=f"{m[:-len('_linear')]}, linear r (femdem)")
     ax.set_xlabel("FE element layers in the overlap")
     ax.set_ylabel("attenuation vs exact [%]")
     ax.legend(fontsize=6)

@@ -42,7 +42,7 @@ class ConstraintSystem:
     fe_inv_mass : (3 n_nodes,) 1 / M_u per FE dof [1/kg]
     de_inv_mass : (n_c,) 1 / m_j (translations) and 1 / J_j (rotations) per constrained dof
     dt : time step [s]
-    relaxation : r, the divisor of the relaxed variants
+    relaxation : r, the divisor of the relaxed variants: one number, or one per row (a relaxation profile)
     n_translation : the first n_translation rows are translations (3 n_dr), the rest rotations
     """
 
@@ -50,7 +50,7 @@ class ConstraintSystem:
     fe_inv_mass: np.ndarray
     de_inv_mass: np.ndarray
     dt: float
-    relaxation: float = 1.0
+    relaxation: float | np.ndarray = 1.0
     n_translation: int = -1
     ops: object = None       #: optional fast G (matvec / rmatvec, `coupling.operators.StructuredG`)
 
@@ -88,8 +88,11 @@ def make_multiplier(name: str, system: ConstraintSystem) -> Multiplier:
     }
     if name not in builders:
         raise InputError(f"coupling.multiplier = {name!r}: must be one of {', '.join(builders)}")
-    if not system.relaxation >= 1.0:
-        raise InputError(f"coupling.relaxation = {system.relaxation:g}: must be >= 1")
+    r = np.asarray(system.relaxation, dtype=float)
+    if r.ndim > 1 or (r.ndim == 1 and r.shape[0] != system.G.shape[0]):
+        raise ValueError(f"relaxation: one number or one per row of G ({system.G.shape[0]}), not shape {r.shape}")
+    if not np.all(r >= 1.0):
+        raise InputError(f"coupling.relaxation = {r.min():g}: must be >= 1")
     return builders[name]()
 
 

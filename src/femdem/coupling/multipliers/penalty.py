@@ -5,7 +5,7 @@ trial step, as the seed says): the sphere gets -kappa g, the FE nodes G^T kappa 
 
     kappa_j = 1 / (r dt^2 c_j)  [N/m, N m/rad],      c_j = 1/m_j + (K M_u^-1 K^T 1)_j  (rotations: 1/J_j + (H M_u^-1 H^T 1)_j)
 
-per dof (``penalty``), or the constant coefficient min_j kappa_j (``penalty_min``; one for the translations, one for the rotations). ``penalty`` equals ``relaxed_diagonal`` to round-off (tested), which is the
+per dof (``penalty``; r_j per dof with a relaxation profile), or the constant coefficient min_j kappa_j (``penalty_min``; one for the translations, one for the rotations). ``penalty`` equals ``relaxed_diagonal`` to round-off (tested), which is the
 seed's statement that the two are the same method (the equivalence is algebraic: lambda = g / (r dt^2 c)).
 """
 
