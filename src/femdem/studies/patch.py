@@ -3,7 +3,8 @@
 A cube of hex8 elements (6 x 6 x 6, edge h) whose central 2 x 2 x 2 elements are the DE region; one element
 layer of overlap around it (the spheres fill the core and the overlap); elastic materials (strengths huge, so
 nothing breaks), no damping, no external load, no contact detection. For every multiplier variant
-(`femdem.coupling.MULTIPLIERS`, plus ``exact`` with the translations tied only):
+(`femdem.coupling.MULTIPLIERS`, plus ``exact`` with the translations tied only, and ``relaxed`` and
+``relaxed_diagonal`` with the linear relaxation profile, ``*_linear``):
 
 1. rigid translation: every dof starts at the same velocity V; over ``steps_translation`` steps
    ``force_residual`` = max |internal force or multiplier| / F_ref with F_ref = E h |V| t_end (the force of an
@@ -29,7 +30,8 @@ from femdem.studies.options import with_defaults
 
 DESCRIPTION = "coupled block: rigid translation without spurious force, momentum and energy conservation"
 
-VARIANTS = ("exact", "diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min", "exact_translations")
+VARIANTS = ("exact", "diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min", "exact_translations",
+            "relaxed_linear", "relaxed_diagonal_linear")
 
 FULL = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 10_000, "steps_translation": 1000, "velocity": 1.0,
         "seed": 1, "variants": ",".join(VARIANTS)}
@@ -88,6 +90,8 @@ def _variant(fe, dem, br, name, dt):
 
     if name == "exact_translations":
         return couple(fe, dem, br, multiplier="exact", rotations=False, dt=dt)
+    if name.endswith("_linear"):
+        return couple(fe, dem, br, multiplier=name[:-len("_linear")], dt=dt, relaxation_profile="linear")
     return couple(fe, dem, br, multiplier=name, dt=dt)
 
 
