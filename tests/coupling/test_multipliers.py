@@ -262,9 +262,11 @@ def test_penalty_coefficients(compatible, block):
 
 def test_block_lumped_diagonals_are_positive_here(compatible, block):
     br, fe, dem, _ = block
-    with warnings.catch_warnings():
-        warnings.simplefilter("error")          # no fallback warning on this case
-        couple(fe, dem, br, multiplier="diagonal")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        diagonal = couple(fe, dem, br, multiplier="diagonal").multiplier
+    assert not [w for w in caught if "row sums are not positive" in str(w.message)]      # no fallback here
+    assert np.all(diagonal._inv > 0.0) and np.all(np.isfinite(diagonal._inv))
 
 
 def test_relaxation_defaults_to_de_layers(compatible, block):
