@@ -41,6 +41,16 @@ SAFETY = 0.8
 RELAXATION_PROFILES = ("uniform", "linear")
 
 
+def variant_options(name: str) -> dict:
+    """`couple` keywords of a study variant name: a multiplier (`MULTIPLIERS`), optionally suffixed
+    ``_translations`` (tie the translations only) or ``_linear`` (``relaxation_profile = "linear"``)."""
+    if name.endswith("_translations"):
+        return {"multiplier": name[:-len("_translations")], "rotations": False}
+    if name.endswith("_linear"):
+        return {"multiplier": name[:-len("_linear")], "relaxation_profile": "linear"}
+    return {"multiplier": name}
+
+
 def relaxation_per_sphere(r: float, alpha: np.ndarray, profile: str = "uniform") -> np.ndarray:
     """r of each coupled sphere (alpha: its alpha, 0 on the DE side of the overlap, 1 on the FE side).
 
@@ -140,10 +150,9 @@ def couple(fe: FEModel, dem: DEMModel, bridging: Bridging, *, multiplier: str = 
     if not r >= 1.0:
         raise InputError(f"coupling.relaxation = {r:g}: must be >= 1")
     r_c = relaxation_per_sphere(r, bridging.particle_alpha[c], relaxation_profile)
-    r_rows = np.tile(np.repeat(r_c, 3), 2 if rotations else 1)      # the rows of G: translations, rotations
+    r_rows = r if relaxation_profile == "uniform" else np.tile(np.repeat(r_c, 3), 2 if rotations else 1)
     ops = StructuredG(fe, bridging.coupled_elem, bridging.coupled_xi, rotations)
-    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r if relaxation_profile == "uniform" else r_rows,
-                              n_translation=3 * len(c), ops=ops)
+    system = ConstraintSystem(G, fe_inv, de_inv, float(dt), r_rows, n_translation=3 * len(c), ops=ops)
     mult = make_multiplier(multiplier, system)
     return CoupledModel(fe=fe, dem=dem, bridging=bridging, K=K, H=H, G=G, GT=G.T.tocsr(), coupled=c,
                         rotations=rotations, multiplier=mult, relaxation=r, dt=float(dt), dt_fe=dt_fe, dt_de=dt_de,

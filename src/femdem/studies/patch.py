@@ -87,12 +87,9 @@ def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
 
 def _variant(fe, dem, br, name, dt):
     from femdem.coupling import couple
+    from femdem.coupling.solver import variant_options
 
-    if name == "exact_translations":
-        return couple(fe, dem, br, multiplier="exact", rotations=False, dt=dt)
-    if name.endswith("_linear"):
-        return couple(fe, dem, br, multiplier=name[:-len("_linear")], dt=dt, relaxation_profile="linear")
-    return couple(fe, dem, br, multiplier=name, dt=dt)
+    return couple(fe, dem, br, dt=dt, **variant_options(name))
 
 
 def patch_study(outdir: Path, opts: dict) -> dict:

@@ -189,19 +189,14 @@ class Bar:
     def coupled(self, n: int, method: str, dt=None):
         from femdem import fem
         from femdem.coupling import bridging_domain, build_parts, couple
+        from femdem.coupling.solver import variant_options
 
         br = bridging_domain(self.region, self.mesh, self.x, self.r, n)
         lateral = fem.Fixed(np.arange(br.fe_mesh.n_nodes), (1, 2))
         fe, dem = build_parts(br, self.material, self.params, density=self.density, fixed=[lateral])
         # r of the relaxed variants: the DE layers across the overlap (the seed's rule) times relaxation_factor
         r = max(1.0, br.de_layers * self.opts["relaxation_factor"])
-        if method.endswith("_translations"):             # tie the translations only
-            return couple(fe, dem, br, multiplier=method[:-len("_translations")], rotations=False, dt=dt,
-                          relaxation=r)
-        if method.endswith("_linear"):                   # r varying linearly across the overlap, the same mean
-            return couple(fe, dem, br, multiplier=method[:-len("_linear")], dt=dt, relaxation=r,
-                          relaxation_profile="linear")
-        return couple(fe, dem, br, multiplier=method, dt=dt, relaxation=r)
+        return couple(fe, dem, br, dt=dt, relaxation=r, **variant_options(method))
 
     def pure_dem(self):
         from femdem.dem.model import build_model
