@@ -95,6 +95,17 @@ def test_reflection_quick(tmp_path):
     assert att["relaxed_diagonal_linear"]["3"] > att["relaxed_diagonal"]["3"] + 15.0
     assert low["relaxed_linear"] < low["relaxed"] and low["relaxed_diagonal_linear"] < 1.1 * low["relaxed_diagonal"]
     assert refl["relaxed_diagonal_linear"]["0"] == refl["relaxed_diagonal"]["0"]
+    # what R is made of: its parts add up to it; exact's spurious wave is a plane wave along the bar (quick, n = 3:
+    # 93 % of the axial kinetic energy in the slice means, half of R kinetic, half link energy) whose power
+    # lies mostly above the FE cut-off (85 %): what the mesh cannot carry
+    split, spec = s["reflected_energy_split"], s["reflected_axial_spectrum"]
+    for m in att:
+        for n in ("0", "3"):
+            assert sum(split[m][n].values()) == pytest.approx(refl[m][n], rel=1e-9)
+            assert 0.0 <= spec[m][n]["above_cutoff"] <= 1.0 and 0.0 < spec[m][n]["coherent_fraction"] <= 1.0
+    assert spec["exact"]["3"]["above_cutoff"] > 0.7 and spec["exact"]["3"]["coherent_fraction"] > 0.8
+    assert 0.4 < split["exact"]["3"]["axial_kinetic"] / refl["exact"]["3"] < 0.6
+    assert "what R is made of" in (out / "table.md").read_text()
     for f in ("table.md", "energy_histories.png", "attenuation.png", "history.csv"):
         assert (out / f).exists()
 

@@ -46,7 +46,10 @@ Protocol (the seed does not publish its own; this one is stated in full in docs/
 
 Outputs: summary.json, table.md (beside the seed's Table 1), history.csv (spurious energy against time, every
 packing), energy_histories.png (first packing, t_m dashed), attenuation.png (with the packing spread), and a
-sensitivity block (pulse width, FE/DE size ratio, lateral conditions) without --quick.
+sensitivity block (pulse width, FE/DE size ratio, lateral conditions) without --quick. What the spurious field
+at t_m is made of: ``reflected_energy_split`` (link energy, axial, lateral and spin kinetic energy; they add up
+to R) and ``reflected_axial_spectrum`` (`_axial_spectrum`: the share of its axial wave's power above the FE
+cut-off, and how much of it is a plane wave).
 """
 
 from __future__ import annotations
@@ -158,6 +161,13 @@ class Bar:
         self.c = self.material.dilatational_speed
         # the measured DE-only spheres (packing indices) and their links
         self.probe = np.flatnonzero(self.x[:, 0] < self.L_de - D)
+        # slices across the bar for the spectrum of the spurious wave: the lattice's planes, or one mean diameter
+        xp = self.x[self.probe, 0]
+        if opts["packing"] == "lattice":
+            self.slice_width = float(np.median(np.diff(np.unique(np.round(xp, 9)))))
+        else:
+            self.slice_width = D
+        self.probe_slice = np.round((xp - xp.min()) / self.slice_width).astype(np.int64)
 
     def effective_modulus(self) -> float:
         """sigma_xx / eps_xx of the DE bar [Pa]: static solve of the link network, the spheres touching x = 0 and
@@ -269,6 +279,34 @@ def _diff_energy(Kp, mass6, a, b):
     return 0.5 * float(dq @ (Kp @ dq)) + 0.5 * float(mass6 @ (dv * dv))
 
 
+def _energy_split(mass, inertia, Kp, a, b) -> dict:
+    """`_diff_energy` by part [J]: link energy, kinetic energy along the bar, across it, and of the spins."""
+    dq = (a[0] - b[0]).reshape(-1)
+    dv = a[1] - b[1]
+    return {"potential": 0.5 * float(dq @ (Kp @ dq)),
+            "axial_kinetic": 0.5 * float(mass @ (dv[:, 0] * dv[:, 0])),
+            "lateral_kinetic": 0.5 * float(mass @ (dv[:, 1] * dv[:, 1] + dv[:, 2] * dv[:, 2])),
+            "rotational_kinetic": 0.5 * float(inertia @ np.einsum("pk,pk->p", dv[:, 3:], dv[:, 3:]))}
+
+
+def _axial_spectrum(bar: Bar, mass, a, b) -> dict:
+    """What the spurious wave is made of, along the bar: its axial velocity averaged over each slice of the
+    DE-only part (mass-weighted; the lattice's planes), Hann-windowed; ``above_cutoff``: the fraction of its power
+    at wavenumbers k >= k_c = 2 / h, the FE mesh's cut-off (resolution 2 pi / the part's length: 0.18 k_c on the
+    full bar, so a band edge is smeared by about +-0.35 k_c); ``coherent_fraction``: the kinetic energy of those
+    slice means over the spheres' axial kinetic energy (the rest moves within the slices)."""
+    dv = a[1][:, 0] - b[1][:, 0]
+    n = int(bar.probe_slice.max()) + 1
+    m_s = np.bincount(bar.probe_slice, mass, n)
+    v_s = np.bincount(bar.probe_slice, mass * dv, n) / np.where(m_s > 0, m_s, 1.0)
+    power = np.abs(np.fft.rfft(v_s * np.hanning(n))) ** 2
+    k = 2.0 * np.pi * np.fft.rfftfreq(n, d=bar.slice_width) * bar.h / 2.0          # k / k_c
+    total = float(power.sum())
+    e_axial = float(mass @ (dv * dv))
+    return {"above_cutoff": float(power[k >= 1.0].sum()) / total if total > 0 else 0.0,
+            "coherent_fraction": float(m_s @ (v_s * v_s)) / e_axial if e_axial > 0 else 0.0}
+
+
 def run_reference(bar: Bar, dt: float, T: float, n_steps: int, record: np.ndarray):
     """Pure-DEM bar: probe snapshots at the recorded steps (and at rest, key -1) and the incident energy."""
     from femdem.dem.simulation import DEMSolver
@@ -350,12 +388,16 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
     mass6 = np.concatenate([np.repeat(ref_model.particle_mass[bar.probe, None], 3, axis=1),
                             np.repeat(ref_model.particle_inertia[bar.probe, None], 3, axis=1)], axis=1).reshape(-1)
     refl, loss, early = {m: {} for m in methods}, {m: {} for m in methods}, {m: {} for m in methods}
+    split, spectrum = {m: {} for m in methods}, {m: {} for m in methods}
+    mass, inertia = ref_model.particle_mass[bar.probe], ref_model.particle_inertia[bar.probe]
     for n in layers:
         k_m, k_e = round(t_m[n] / dt), round(t_e[n] / dt)
         for m in methods:
             model = bar.coupled(n, m, dt=dt)
             snaps, energy = run_coupled(bar, model, T, k_m + 1, record)
             refl[m][n] = _diff_energy(Kp, mass6, snaps[k_m], ref[k_m]) / e_inc
+            split[m][n] = {k: v / e_inc for k, v in _energy_split(mass, inertia, Kp, snaps[k_m], ref[k_m]).items()}
+            spectrum[m][n] = _axial_spectrum(bar, mass, snaps[k_m], ref[k_m])
             early[m][n] = _diff_energy(Kp, mass6, snaps[k_e], ref[k_e]) / e_inc
             loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
             for k in sorted(snaps):
@@ -364,7 +406,8 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
     info = {"dt": dt, "pulse_duration": T, "steps": n_steps, "incident_energy": e_inc,
             "measure_time": {str(n): t_m[n] for n in layers},
             "trailing_energy_fraction": _diff_energy(Kp, mass6, ref[k_c], ref[-1]) / e_inc,
-            "early_time": {str(n): t_e[n] for n in layers}, "early_reflected": early}
+            "early_time": {str(n): t_e[n] for n in layers}, "early_reflected": early,
+            "reflected_split": split, "reflected_axial_spectrum": spectrum}
     return refl, loss, info
 
 
@@ -394,6 +437,9 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     att = attenuation(refl, STUDIED, layers)
     early = {m: {n: float(np.mean([p[3]["early_reflected"][m][n] for p in per])) for n in layers} for m in STUDIED}
     table = lambda d, methods: {m: {str(n): d[m][n] for n in layers} for m in methods}
+    # what R is made of, mean over the packings (parts of R; the spectrum of its axial part)
+    parts = lambda key: {m: {str(n): {k: float(np.mean([p[3][key][m][n][k] for p in per]))
+                                      for k in per[0][3][key][m][n]} for n in layers} for m in STUDIED}
     per_packing = {str(p[0].opts["seed"]): {"attenuation_percent": attenuation(p[1], STUDIED, layers),
                                             "reflected_fraction": table(p[1], STUDIED),
                                             "low_frequency_loss_percent": table(q[2], STUDIED),
@@ -405,6 +451,8 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
         "attenuation_percent": att,
         "reflected_fraction": table(refl, STUDIED),
         "low_frequency_loss_percent": table(low_loss, STUDIED),
+        "reflected_energy_split": parts("reflected_split"),
+        "reflected_axial_spectrum": parts("reflected_axial_spectrum"),
         "low_frequency_reflected_fraction": table(low_refl, STUDIED),
         "translations_only_reflected_fraction": {str(n): refl["exact_translations"][n] for n in layers},
         "high_frequency_loss_percent": table(loss, refl),
@@ -507,6 +555,24 @@ def _write(outdir: Path, summary: dict, rows: list, layers, opts):
         lines.append(f"| {m} | " + " | ".join(f"{summary['early_attenuation_percent'][m][str(n)]:.1f} %, R = "
                                                f"{summary['early_reflected_fraction'][m][str(n)]:.2e}"
                                                for n in layers) + " |")
+    lines.append("")
+    lines.append("what R is made of: axial / lateral / spin kinetic and link energy (fractions of R); the axial "
+                 "velocity's slice means: power above the FE cut-off k_c = 2/h, and their share of the axial "
+                 "kinetic energy (coherent):")
+    lines.append("")
+    lines.append("| method | " + " | ".join(f"n = {n}" for n in layers) + " |")
+    lines.append("|---|" + "---|" * len(layers))
+    for m in STUDIED:
+        cells = []
+        for n in layers:
+            sp, r = summary["reflected_axial_spectrum"][m][str(n)], refl[m][str(n)]
+            parts = summary["reflected_energy_split"][m][str(n)]
+            frac = (lambda k: parts[k] / r) if r > 0 else (lambda k: 0.0)
+            cells.append(f"{frac('axial_kinetic'):.2f} / {frac('lateral_kinetic'):.2f} / "
+                         f"{frac('rotational_kinetic'):.2f} / {frac('potential'):.2f}; above k_c "
+                         f"{100 * sp['above_cutoff']:.0f} %, "
+                         f"coherent {100 * sp['coherent_fraction']:.0f} %")
+        lines.append(f"| {m} | " + " | ".join(cells) + " |")
     lines.append("")
     lines.append("| method (long pulse) | " + " | ".join(f"loss n = {n}" for n in layers) + " |")
     lines.append("|---|" + "---|" * len(layers))
