@@ -14,6 +14,7 @@ import numpy as np
 from numba import njit, prange
 
 from femdem.dem.laws.hentz import BROKEN, INTACT, cohesion_force, normal_force
+from femdem.dem.prefetch import PREFETCH_AHEAD, prefetch_row
 
 STATUS_OK = 0
 STATUS_NAN = 1
@@ -54,6 +55,11 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
     for l in prange(m):
         a = pairs[l, 0]
         b = pairs[l, 1]
+        if l + PREFETCH_AHEAD < m:              # particle b of a later link: a cache miss otherwise (a hint only)
+            q = pairs[l + PREFETCH_AHEAD, 1]
+            prefetch_row(x, q)
+            prefetch_row(v, q)
+            prefetch_row(omega, q)
         dx0 = x[b, 0] - x[a, 0]
         dx1 = x[b, 1] - x[a, 1]
         dx2 = x[b, 2] - x[a, 2]
