@@ -18,6 +18,16 @@ def _gather_sum(a, rows, ahead):
     return s
 
 
+@njit
+def _gather_sum_1d(a, rows, ahead):
+    s = 0.0
+    for k in range(rows.shape[0]):
+        if k + ahead < rows.shape[0]:
+            prefetch_row(a, rows[k + ahead])
+        s += a[rows[k]]
+    return s
+
+
 def test_prefetch_changes_no_result():
     rng = np.random.default_rng(3)
     a = rng.random((5000, 3))
@@ -29,6 +39,9 @@ def test_prefetch_changes_no_result():
     # rows past the end of the array are never asked for; an empty array compiles and runs
     assert _gather_sum(a, rows[:5], 16) == sum(a[r, 0] + a[r, 2] for r in rows[:5])
     assert _gather_sum(np.zeros((0, 3)), np.zeros(0, np.int64), 16) == 0.0
+    # and on a 1-D array
+    b = a[:, 1].copy()
+    assert _gather_sum_1d(b, rows, 8) == sum(b[r] for r in rows)
 
 
 def test_prefetch_instruction_is_emitted():

@@ -60,6 +60,7 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
             prefetch_row(x, q)
             prefetch_row(v, q)
             prefetch_row(omega, q)
+            prefetch_row(radius, q)
         dx0 = x[b, 0] - x[a, 0]
         dx1 = x[b, 1] - x[a, 1]
         dx2 = x[b, 2] - x[a, 2]

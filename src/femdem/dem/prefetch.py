@@ -1,11 +1,11 @@
-"""Software prefetch for the Numba kernels: ``prefetch_row(a, i)`` asks the CPU to bring row i of a 2-D array
-into cache ahead of its use. It is a hint: it reads nothing, writes nothing and never faults, so results do not
+"""Software prefetch for the Numba kernels: ``prefetch_row(a, i)`` asks the CPU to bring row i of a 1-D or 2-D
+array into cache ahead of its use. It is a hint: it reads nothing, writes nothing and never faults, so results do not
 depend on it.
 
-Why: the link kernel reads the positions, velocities and spins of particle b of each link; links are sorted by
-particle a, so the b rows come from all over the particle arrays and each costs a cache miss that the core's
+Why: the link kernel reads the position, velocity, spin and radius of particle b of each link; links are sorted
+by particle a, so the b rows come from all over the particle arrays and each costs a cache miss that the core's
 out-of-order window (one or two links deep) cannot hide. Asking for them `PREFETCH_AHEAD` links early
-(`femdem.dem.forces.interaction_forces`) made the link kernel 8-12 % faster on the 100k benchmark packing
+(`femdem.dem.forces.interaction_forces`) made the link kernel ~13 % faster on the 100k benchmark packing
 (docs/benchmarks.md).
 
 The LLVM intrinsic's name depends on LLVM's pointer mangling (``llvm.prefetch.p0`` with opaque pointers,
@@ -53,8 +53,9 @@ def intrinsic_name() -> str | None:
 
 @intrinsic
 def prefetch_row(typingctx, arr, row):
-    """Prefetch arr[row, 0] for reading, into every cache level (``llvm.prefetch``, locality 3)."""
-    if not (isinstance(arr, types.Array) and arr.ndim == 2 and isinstance(row, types.Integer)):
+    """Prefetch arr[row] (a 1-D array) or arr[row, 0] (2-D) for reading, into every cache level (``llvm.prefetch``,
+    locality 3)."""
+    if not (isinstance(arr, types.Array) and arr.ndim in (1, 2) and isinstance(row, types.Integer)):
         return None
     sig = types.void(arr, row)
 
@@ -65,9 +66,9 @@ def prefetch_row(typingctx, arr, row):
         aryty = signature.args[0]
         ary = context.make_array(aryty)(context, builder, args[0])
         r = context.cast(builder, args[1], signature.args[1], types.intp)
-        zero = context.get_constant(types.intp, 0)
+        index = [r] + [context.get_constant(types.intp, 0)] * (aryty.ndim - 1)
         ptr = cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
-                                        cgutils.unpack_tuple(builder, ary.strides), aryty.layout, [r, zero],
+                                        cgutils.unpack_tuple(builder, ary.strides), aryty.layout, index,
                                         wraparound=False)
         i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
         fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
