@@ -101,13 +101,33 @@ def test_reflection_quick(tmp_path):
     split, spec = s["reflected_energy_split"], s["reflected_axial_spectrum"]
     for m in att:
         for n in ("0", "3"):
-            assert sum(split[m][n].values()) == pytest.approx(refl[m][n], rel=1e-9)
+            assert min(split[m][n].values()) >= 0.0
             assert 0.0 <= spec[m][n]["above_cutoff"] <= 1.0 and 0.0 < spec[m][n]["coherent_fraction"] <= 1.0
     assert spec["exact"]["3"]["above_cutoff"] > 0.7 and spec["exact"]["3"]["coherent_fraction"] > 0.8
     assert 0.4 < split["exact"]["3"]["axial_kinetic"] / refl["exact"]["3"] < 0.6
     assert "what R is made of" in (out / "table.md").read_text()
     for f in ("table.md", "energy_histories.png", "attenuation.png", "history.csv"):
         assert (out / f).exists()
+
+
+def test_energy_split_adds_up_to_the_spurious_energy():
+    import scipy.sparse as sp
+
+    from femdem.studies.reflection import _diff_energy, _energy_split
+
+    rng = np.random.default_rng(5)
+    n = 40
+    A = sp.random(6 * n, 6 * n, density=0.05, random_state=7)
+    Kp = (A @ A.T + sp.identity(6 * n)).tocsr()                     # symmetric positive definite
+    mass, inertia = rng.random(n) + 0.5, rng.random(n) * 1e-3 + 1e-4
+    mass6 = np.concatenate([np.repeat(mass[:, None], 3, axis=1), np.repeat(inertia[:, None], 3, axis=1)],
+                           axis=1).reshape(-1)
+    a = (rng.normal(size=(n, 6)), rng.normal(size=(n, 6)))
+    b = (rng.normal(size=(n, 6)), rng.normal(size=(n, 6)))
+    parts = _energy_split(mass, inertia, Kp, a, b)
+    assert sum(parts.values()) == pytest.approx(_diff_energy(Kp, mass6, a, b), rel=1e-12)
+    dv = a[1] - b[1]
+    assert parts["lateral_kinetic"] == pytest.approx(0.5 * float(mass @ (dv[:, 1:3] ** 2).sum(axis=1)), rel=1e-12)
 
 
 def test_pulse_energy_above_cutoff():

@@ -395,8 +395,8 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
         for m in methods:
             model = bar.coupled(n, m, dt=dt)
             snaps, energy = run_coupled(bar, model, T, k_m + 1, record)
-            refl[m][n] = _diff_energy(Kp, mass6, snaps[k_m], ref[k_m]) / e_inc
             split[m][n] = {k: v / e_inc for k, v in _energy_split(mass, inertia, Kp, snaps[k_m], ref[k_m]).items()}
+            refl[m][n] = sum(split[m][n].values())
             spectrum[m][n] = _axial_spectrum(bar, mass, snaps[k_m], ref[k_m])
             early[m][n] = _diff_energy(Kp, mass6, snaps[k_e], ref[k_e]) / e_inc
             loss[m][n] = 100.0 * (e_inc - energy["total"]) / e_inc
