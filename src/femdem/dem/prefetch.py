@@ -28,15 +28,20 @@ PREFETCH_AHEAD = 16
 _CANDIDATES = ("llvm.prefetch.p0", "llvm.prefetch.p0i8", "llvm.prefetch")
 
 
+def _emit_prefetch(builder, module, name: str, ptr) -> None:
+    """Declare `name` in `module` (void(i8*, i32, i32, i32)) and call it on `ptr`: read, high locality, data."""
+    i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
+    fn = cgutils.get_or_insert_function(module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), name)
+    builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])
+
+
 def _declaration_verifies(name: str) -> bool:
     import llvmlite.binding as llvm
 
     module = ir.Module()
-    i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
-    fn = ir.Function(module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]), name)
-    f = ir.Function(module, ir.FunctionType(ir.VoidType(), [i8p]), "probe")
+    f = ir.Function(module, ir.FunctionType(ir.VoidType(), [ir.IntType(8).as_pointer()]), "probe")
     b = ir.IRBuilder(f.append_basic_block())
-    b.call(fn, [f.args[0], i32(0), i32(3), i32(1)])
+    _emit_prefetch(b, module, name, f.args[0])
     b.ret_void()
     try:
         llvm.parse_assembly(str(module)).verify()
@@ -70,10 +75,7 @@ def prefetch_row(typingctx, arr, row):
         ptr = cgutils.get_item_pointer2(context, builder, ary.data, cgutils.unpack_tuple(builder, ary.shape),
                                         cgutils.unpack_tuple(builder, ary.strides), aryty.layout, index,
                                         wraparound=False)
-        i8p, i32 = ir.IntType(8).as_pointer(), ir.IntType(32)
-        fn = cgutils.get_or_insert_function(builder.module, ir.FunctionType(ir.VoidType(), [i8p, i32, i32, i32]),
-                                            name)
-        builder.call(fn, [builder.bitcast(ptr, i8p), i32(0), i32(3), i32(1)])   # read, high locality, data
+        _emit_prefetch(builder, builder.module, name, ptr)
         return context.get_dummy_value()
 
     return sig, codegen

@@ -385,11 +385,11 @@ def reflection_runs(bar: Bar, layers, methods, pulse_h: float, label: str, hist_
               | {round(t_e[n] / dt) for n in layers})
     ref_model, ref, e_inc = run_reference(bar, dt, T, n_steps, record)
     Kp = _probe_stiffness(bar, ref_model)
-    mass6 = np.concatenate([np.repeat(ref_model.particle_mass[bar.probe, None], 3, axis=1),
-                            np.repeat(ref_model.particle_inertia[bar.probe, None], 3, axis=1)], axis=1).reshape(-1)
+    mass, inertia = ref_model.particle_mass[bar.probe], ref_model.particle_inertia[bar.probe]
+    mass6 = np.concatenate([np.repeat(mass[:, None], 3, axis=1), np.repeat(inertia[:, None], 3, axis=1)],
+                           axis=1).reshape(-1)
     refl, loss, early = {m: {} for m in methods}, {m: {} for m in methods}, {m: {} for m in methods}
     split, spectrum = {m: {} for m in methods}, {m: {} for m in methods}
-    mass, inertia = ref_model.particle_mass[bar.probe], ref_model.particle_inertia[bar.probe]
     for n in layers:
         k_m, k_e = round(t_m[n] / dt), round(t_e[n] / dt)
         for m in methods:
