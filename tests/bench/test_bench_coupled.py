@@ -39,6 +39,24 @@ def test_patch_block_per_variant(capsys):
     assert rd["factor_entries"] is None and "four_kernels_seconds" not in rd
 
 
+def test_slab_study_case_is_the_studys_full_size_model(capsys):
+    """``--case slab-study`` times the study's own coupled model: its full FE slab (the DE-only core's elements
+    removed) and the run's step, impactor included."""
+    from femdem.studies.slab import parse_options
+
+    assert main(["bench", "coupled", "--case", "slab-study", "--steps", "2", "--batches", "1",
+                 "--variants", "diagonal"]) == 0
+    out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    o = parse_options({}, False)
+    h = o["elem_size"]
+    count = lambda length: round(length / h)
+    core = count(2 * (o["core_factor"] * (o["impactor_radius"] + o["thickness"])))     # DE-only core, elements
+    assert out["fe_elements"] == count(o["thickness"]) * (count(o["length"]) * count(o["width"]) - core * core)
+    assert 0 < out["coupled_spheres"] < out["spheres"]
+    r = out["variants"]["diagonal"]
+    assert r["steps"] == 2 and 0.0 < r["multiplier_seconds"] < r["step_seconds"]
+
+
 def test_wall_clock_with_two_threads(capsys):
     import numba
 

@@ -12,7 +12,11 @@ it replaces (``four_kernels_seconds``).
 
 Cases (``--case``): ``slab`` (default) the coupled model of the slab impact without impactor and supports
 (FE 0.8 x 0.6 x 0.08 m in 20 mm hex8, spheres R = 4 mm in the central 0.32 x 0.32 m through the thickness,
-2 overlap layers: ~17 000 spheres, ~7 000 coupled); ``bar`` the reflection study's bar with the random packing
+2 overlap layers: ~17 000 spheres, ~7 000 coupled); ``slab-study`` the coupled model of ``femdem study slab``
+itself, built from its case (FE 2.0 x 1.4 x 0.08 m, 27 424 hex8; the same DE part, with the impactor, its
+contacts and the supports; each step is the run's step, `femdem.solver.coupled_part.CoupledPart.step`), so the
+share is that of the paper's application; the spheres are packed in the core and overlap only, as a case without
+a packing file does (the study cuts them from a packing of the whole slab); ``bar`` the reflection study's bar with the random packing
 and a ``--layers``-layer overlap; ``patch`` the patch study's block (most spheres coupled); ``block`` a
 cube-in-cube block (``--block N C``: N^3 hex8 of ``--elem-size``, the central C^3 DE-only, one overlap layer,
 spheres of ``--radius``).
@@ -29,9 +33,10 @@ import numpy as np
 
 from femdem.errors import InputError, require
 
-DESCRIPTION = "share of the multiplier step in a coupled step, per multiplier variant (slab, bar, patch, block)"
+DESCRIPTION = ("share of the multiplier step in a coupled step, per multiplier variant (slab, slab-study, bar, patch, "
+               "block)")
 
-CASES = ("slab", "bar", "patch", "block")
+CASES = ("slab", "slab-study", "bar", "patch", "block")
 VARIANTS = "exact,diagonal,relaxed,relaxed_diagonal"
 
 
@@ -89,12 +94,36 @@ def cube_block(n_elem: int, core: int, elem_size: float, radius: float, seed: in
     return br, fe, dem
 
 
+def study_slab_part(multiplier: str):
+    """The coupled part of ``femdem study slab`` (its full-size case, spheres in the core and overlap only),
+    built through the case pipeline as a run builds it: a `femdem.solver.coupled_part.CoupledPart`."""
+    import tempfile
+    from pathlib import Path
+
+    from femdem.case.builder import build
+    from femdem.case.load import load_case
+    from femdem.case.resolved import to_toml
+    from femdem.studies.slab import parse_options, slab_case
+
+    case = slab_case(parse_options({"multiplier": multiplier}, False), "coupled")
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "slab.toml"
+        path.write_text(to_toml(case))
+        built = build(load_case(path))
+    (part,) = [p for p in built.parts if hasattr(getattr(p, "solver", None), "multiplier_seconds")]
+    return part
+
+
 def _models(args, variants):
-    """(case description, {variant: CoupledModel}, build seconds, {variant: set-up seconds})."""
+    """(case description, {variant: CoupledModel or CoupledPart}, build seconds, {variant: set-up seconds}).
+    For ``slab-study`` each variant's model is built whole (FE, DE and coupling), so its set-up time holds it all."""
     from femdem.coupling import couple
 
     t0 = time.perf_counter()
-    if args.case == "bar":
+    if args.case == "slab-study":
+        case = "femdem study slab: 2.0 x 1.4 x 0.08 m, 20 mm hex8, R 4 mm, 2 layers, impactor and supports"
+        build = study_slab_part
+    elif args.case == "bar":
         from femdem.studies.reflection import FULL, Bar
 
         require(args.layers >= 0, f"--layers = {args.layers}: must be >= 0")
@@ -134,17 +163,23 @@ def _clock_overhead(clock) -> float:
 
 
 def measure(model, steps: int, batches: int = 5, clock: str = "cpu") -> dict:
-    """Time `steps` coupled steps in `batches` batches after 20 warm-up steps (see the module docstring)."""
+    """Time `steps` coupled steps in `batches` batches after 20 warm-up steps (see the module docstring).
+    `model`: a `CoupledModel` (stepped by a bare `CoupledSolver`) or a run's `CoupledPart` (stepped as a run does)."""
     import types
 
     import femdem.coupling.solver as solver_module
     from femdem.coupling import CoupledSolver
 
     tick = {"cpu": time.thread_time, "wall": time.perf_counter}[clock]
-    sol = CoupledSolver(model)
-    sol.dem.state.particle_v[:] = 1e-3          # any motion; the cost does not depend on it
+    if hasattr(model, "solver"):                 # a run's part: its own step (impactor, contacts, supports)
+        sol = model.solver
+        step = lambda: model.step(False)
+    else:
+        sol = CoupledSolver(model)
+        sol.dem.state.particle_v[:] = 1e-3      # any motion; the cost does not depend on it
+        step = sol.step
     for _ in range(20):
-        sol.step()
+        step()
     overhead = _clock_overhead(tick)
     sol.timing = True
     per_batch = max(1, steps // batches)
@@ -156,7 +191,7 @@ def measure(model, steps: int, batches: int = 5, clock: str = "cpu") -> dict:
             sol.multiplier_seconds = 0.0
             t0 = tick()
             for _ in range(per_batch):
-                sol.step()
+                step()
             totals.append((tick() - t0) / per_batch)
             mults.append(max(0.0, sol.multiplier_seconds / per_batch - overhead))
     finally:
@@ -206,6 +241,10 @@ def isolated_cost(sol, tick, reps: int = 20) -> dict:
     return out
 
 
+def _coupled_model(model_or_part):
+    return model_or_part.solver.model if hasattr(model_or_part, "solver") else model_or_part
+
+
 def run(args) -> dict:
     import numba
 
@@ -225,13 +264,13 @@ def run(args) -> dict:
                          "work; use --clock wall")
     numba.set_num_threads(args.threads)
     case, models, build_seconds, setup = _models(args, variants)
-    first = models[variants[0]]
+    first = _coupled_model(models[variants[0]])
     out = {"case": case, "spheres": int(first.dem.n_particles), "coupled_spheres": int(first.n_coupled),
            "fe_nodes": int(first.fe.n_nodes), "fe_elements": int(first.fe.n_elems), "threads": args.threads,
            "clock": clock, "build_seconds": build_seconds, "variants": {}}
     for name in variants:
         model = models[name]
-        inner = getattr(model.multiplier, "inner", model.multiplier)
+        inner = getattr(_coupled_model(model).multiplier, "inner", _coupled_model(model).multiplier)
         factor = getattr(inner, "factor", None)
         r = {"setup_seconds": setup[name], "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
              "factor_entries": None if factor is None else int(factor.nnz)}

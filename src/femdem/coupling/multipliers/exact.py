@@ -77,6 +77,16 @@ class Exact(Multiplier):
             self._nodes, self._node_slot = nodes, slot                # for `step`
             self._node_mass = 1.0 / system.fe_inv_mass[3 * nodes]
             self._dt = float(system.dt)
+            self._us = np.empty((nr, 3))                              # u of the overlap nodes, by slot
+            n_c = self._ops.N.shape[0]
+            rows = [3 * np.arange(n_c)]                               # a sphere's 3 translation dofs share m and 1/m
+            if system.G.shape[0] > 3 * n_c:                           # ... its 3 rotation dofs I and 1/I
+                rows.append(3 * n_c + 3 * np.arange(n_c))
+            # per sphere (m, I, 1/m, 1/I): the values of mc and de_inv, read once per sphere instead of per dof
+            sm = np.zeros((n_c, 4))
+            for k, r in enumerate(rows):
+                sm[:, k], sm[:, 2 + k] = self._mc[r], self._de_inv[r]
+            self._sphere_mass = sm
         else:                                                         # CSR G with columns in the factor's order
             perm_dof = np.empty(3 * nr, np.int64)
             perm_dof[order] = np.arange(3 * nr)
@@ -110,9 +120,10 @@ class Exact(Multiplier):
         Returns (lambda, work of the multipliers on the spheres [J]).
         """
         f, sn, o = self.factor, self.factor.sn, self._ops
-        work = _exact_step(self._slot, o.nodes, o.N, o.dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c,
-                           self._mc, self._de_inv, self._dt, self._node_slot, self._nodes, self._node_mass,
-                           sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._b, g, self._out, f_c)
+        work = _exact_step(self._slot, o.N, o.dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c,
+                           self._sphere_mass, self._dt, self._node_slot, self._nodes, self._node_mass,
+                           sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._b, self._us, g,
+                           self._out, f_c)
         return self._out, work
 
     def solve(self, g: np.ndarray) -> np.ndarray:
@@ -180,29 +191,39 @@ def _solve_csr(g_ptr, g_idx, g_val, gt_ptr, gt_idx, gt_val, g, mc, inv_dt2, firs
 
 
 @njit(cache=True, fastmath=CONTRACT)
-def _exact_step(slot, nodes, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, mc, de_inv, dt, node_slot, rnodes,
-                node_mass, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, g, lam, f_c):
-    """`Exact.step`: residual + scatter, Cholesky solve, gather + sphere corrections, u_r += z."""
+def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm, dt, node_slot, rnodes, node_mass,
+                first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, us, g, lam, f_c):
+    """`Exact.step`: residual + scatter, Cholesky solve, gather + sphere corrections, u_r += z.
+
+    Both passes index the overlap nodes by their slot in the factor's order (u copied to `us` first), and read
+    a sphere's masses once (sm[j] = m, I, 1/m, 1/I): the arithmetic of the four kernels it replaces, on less
+    memory traffic."""
     n = N.shape[0]
     rot = g.shape[0] > 3 * n
     inv_dt2 = 1.0 / (dt * dt)
+    for k in range(rnodes.shape[0]):         # u~ of the overlap nodes, in slot order
+        i = rnodes[k]
+        q = node_slot[k] // 3
+        us[q, 0], us[q, 1], us[q, 2] = u[i, 0], u[i, 1], u[i, 2]
     b[:] = 0.0
     b3 = b.reshape((b.shape[0] // 3, 3))     # the same memory, one row per node slot
     for j in range(n):                       # pass 1: g = [d~ - x0 - K u~; theta~ - H u~], b = G_r^T D^-1 g
-        d0, d1, d2, w0, w1, w2 = g_at(nodes, N, dNdx, u, j, rot)
+        d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, us, j, rot)
         p = coupled[j]
         r = 3 * j
+        mt = sm[j, 0]
         g[r] = x[p, 0] - x0c[j, 0] - d0
         g[r + 1] = x[p, 1] - x0c[j, 1] - d1
         g[r + 2] = x[p, 2] - x0c[j, 2] - d2
-        l0, l1, l2 = mc[r] * g[r], mc[r + 1] * g[r + 1], mc[r + 2] * g[r + 2]
+        l0, l1, l2 = mt * g[r], mt * g[r + 1], mt * g[r + 2]
         m0 = m1 = m2 = 0.0
         if rot:
             r = 3 * n + 3 * j
+            mr = sm[j, 1]
             g[r] = theta[p, 0] - 0.5 * w0
             g[r + 1] = theta[p, 1] - 0.5 * w1
             g[r + 2] = theta[p, 2] - 0.5 * w2
-            m0, m1, m2 = 0.5 * mc[r] * g[r], 0.5 * mc[r + 1] * g[r + 1], 0.5 * mc[r + 2] * g[r + 2]
+            m0, m1, m2 = 0.5 * mr * g[r], 0.5 * mr * g[r + 1], 0.5 * mr * g[r + 2]
         gt_add(slot, N, dNdx, j, l0, l1, l2, m0, m1, m2, b3)
     sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
     work = 0.0
@@ -210,21 +231,22 @@ def _exact_step(slot, nodes, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, 
     for j in range(n):                       # pass 2: lambda = dt^-2 D^-1 (g - G_r z); spheres: d -= g - G_r z
         d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, b3, j, rot)
         p = coupled[j]
+        mt, mr, it, ir = sm[j, 0], sm[j, 1], sm[j, 2], sm[j, 3]
         for c in range(3):
             r = 3 * j + c
             dc = d0 if c == 0 else (d1 if c == 1 else d2)
-            lr = inv_dt2 * mc[r] * (g[r] - dc)
+            lr = inv_dt2 * mt * (g[r] - dc)
             lam[r] = lr
-            dv = dt * de_inv[r] * lr
+            dv = dt * it * lr
             x[p, c] -= dt * dv
             v[p, c] -= dv
             work -= half_dt * lr * (v[p, c] + v0c[j, c])
             if rot:
                 r2 = 3 * n + r
                 wc = w0 if c == 0 else (w1 if c == 1 else w2)
-                lr2 = inv_dt2 * mc[r2] * (g[r2] - 0.5 * wc)
+                lr2 = inv_dt2 * mr * (g[r2] - 0.5 * wc)
                 lam[r2] = lr2
-                dw = dt * de_inv[r2] * lr2
+                dw = dt * ir * lr2
                 theta[p, c] -= dt * dw
                 omega[p, c] -= dw
                 work -= half_dt * lr2 * (omega[p, c] + w0c[j, c])
