@@ -147,11 +147,15 @@ def test_fused_kernels_equal_the_csr_operators(compatible, block):
                                    atol=1e-10 * dt2 * np.abs(inv_m[:, None] * ref).max())
 
 
+@pytest.mark.parametrize("variant", ["exact", "relaxed", "relaxed_linear"])
 @pytest.mark.parametrize("rotations", [True, False])
-def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations):
-    """Exact.step (residual + scatter, solve, gather + spheres, u_r += z) = the solver's steps (3)-(5)."""
+def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations, variant):
+    """Exact.step (residual + scatter, solve, gather + spheres, u_r += z) = the solver's steps (3)-(5); also
+    for ``relaxed`` (lambda / r: u_r += z / r) and with a relaxation profile (G^T (lambda / r_j) scattered)."""
     br, fe, dem, _ = block
-    model = couple(fe, dem, br, multiplier="exact", rotations=rotations)
+    kw = {"relaxation": 3.0, "relaxation_profile": "linear" if variant.endswith("_linear") else "uniform"}
+    model = couple(fe, dem, br, multiplier=variant.split("_")[0], rotations=rotations,
+                   **(kw if variant != "exact" else {}))
     m = model.multiplier
     assert m.fused
     sol = CoupledSolver(model)
@@ -183,12 +187,17 @@ def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations):
     for a, b in ((ua, ub), (xa, xb), (ta, tb), (va, vb), (wa, wb)):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
     assert work_b == pytest.approx(work_a, rel=1e-9, abs=1e-12 * abs(work_a))
-    # and the corrected state meets the constraints: d - x0 = K u, theta = H u
+    if variant == "relaxed_linear":            # no closed form for what is left of the mismatch
+        return
+    # and the corrected state meets the constraints, d - x0 = K u, theta = H u; relaxed: 1 - 1/r of the residual
+    # is left (d and u both move by 1/r of the exact correction)
+    left = 1.0 - 1.0 / model.relaxation if variant == "relaxed" else 0.0
+    nt = 3 * model.n_coupled
     gd = (xb[c] - x0c).reshape(-1) - model.K @ ub.reshape(-1)
-    assert np.abs(gd).max() < 1e-10 * np.abs(ga).max()
+    assert np.abs(gd - left * ga[:nt]).max() < 1e-10 * np.abs(ga).max()
     if rotations:
         gw = tb[c].reshape(-1) - model.H @ ub.reshape(-1)
-        assert np.abs(gw).max() < 1e-10 * np.abs(ga[3 * model.n_coupled:]).max()
+        assert np.abs(gw - left * ga[nt:]).max() < 1e-10 * np.abs(ga[nt:]).max()
 
 
 def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible, block):

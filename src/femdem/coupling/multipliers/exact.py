@@ -77,7 +77,10 @@ class Exact(Multiplier):
             self._nodes, self._node_slot = nodes, slot                # for `step`
             self._node_mass = 1.0 / system.fe_inv_mass[3 * nodes]
             self._dt = float(system.dt)
+            self._node_inv_mass = system.fe_inv_mass[3 * nodes].copy()
             self._us = np.empty((nr, 3))                              # u of the overlap nodes, by slot
+            self._acc = np.empty((nr, 3))                             # G^T lambda by slot (relaxation profile)
+            self._inv_r = np.ones(1)
             n_c = self._ops.N.shape[0]
             rows = [3 * np.arange(n_c)]                               # a sphere's 3 translation dofs share m and 1/m
             if system.G.shape[0] > 3 * n_c:                           # ... its 3 rotation dofs I and 1/I
@@ -105,7 +108,7 @@ class Exact(Multiplier):
         """Whether `step` is available (element-structured G, not ``direct``)."""
         return not self.direct and self._ops is not None
 
-    def step(self, u, x, theta, v, omega, coupled, x0c, v0c, w0c, g, f_c):
+    def step(self, u, x, theta, v, omega, coupled, x0c, v0c, w0c, g, f_c, inv_r=None):
         """Steps (3)-(5) of `femdem.coupling.solver` in two passes over the coupled spheres instead of four.
 
         The same results as ``residual_structured -> solve -> correct_fe_structured -> correct_spheres`` to
@@ -117,13 +120,21 @@ class Exact(Multiplier):
         corrected in place; coupled, x0c : the coupled spheres and their reference positions; v0c, w0c : their
         v(t - dt/2), omega(t - dt/2); g : (n_c,) out, the residuals; f_c : (n_nodes, 3) out, G^T lambda (written
         at the overlap nodes only: zero elsewhere on entry, as left by earlier calls).
+        inv_r : the ``relaxed`` variant's 1 / r, one number (the multipliers lambda / r; the FE correction is then
+        u_r += z / r, still no pass) or one per coupled sphere (a relaxation profile: G^T (lambda / r) is then
+        scattered in pass 2). None: exact.
         Returns (lambda, work of the multipliers on the spheres [J]).
         """
         f, sn, o = self.factor, self.factor.sn, self._ops
+        if inv_r is None or np.ndim(inv_r) == 0:
+            self._inv_r[:1] = 1.0 if inv_r is None else inv_r
+            inv_r, uniform = self._inv_r[:1], True
+        else:
+            uniform = False
         work = _exact_step(self._slot, o.N, o.dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c,
                            self._sphere_mass, self._dt, self._node_slot, self._nodes, self._node_mass,
-                           sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc, self._b, self._us, g,
-                           self._out, f_c)
+                           self._node_inv_mass, sn[0], sn[1], sn[2], sn[3], sn[4], f.inv_diag, f.tmp, f.acc,
+                           self._b, self._us, inv_r, uniform, self._acc, g, self._out, f_c)
         return self._out, work
 
     def solve(self, g: np.ndarray) -> np.ndarray:
@@ -192,12 +203,14 @@ def _solve_csr(g_ptr, g_idx, g_val, gt_ptr, gt_idx, gt_val, g, mc, inv_dt2, firs
 
 @njit(cache=True, fastmath=CONTRACT)
 def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm, dt, node_slot, rnodes, node_mass,
-                first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, us, g, lam, f_c):
+                node_inv_mass, first, rptr, rows, off, blocks, inv_diag, tmp, acc, b, us, inv_r, uniform, acc3, g,
+                lam, f_c):
     """`Exact.step`: residual + scatter, Cholesky solve, gather + sphere corrections, u_r += z.
 
     Both passes index the overlap nodes by their slot in the factor's order (u copied to `us` first), and read
     a sphere's masses once (sm[j] = m, I, 1/m, 1/I): the arithmetic of the four kernels it replaces, on less
-    memory traffic."""
+    memory traffic. `inv_r`: 1 / r, uniform (inv_r[0]: lambda / r, u_r += z / r) or per sphere (lambda_j / r_j,
+    their G^T scattered into `acc3` in pass 2, then u_r += dt^2 M_r^-1 G^T lambda as `correct_fe_structured`)."""
     n = N.shape[0]
     rot = g.shape[0] > 3 * n
     inv_dt2 = 1.0 / (dt * dt)
@@ -228,14 +241,19 @@ def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm
     sn_solve(first, rptr, rows, off, blocks, inv_diag, b, tmp, acc)      # z = Q^-1 b
     work = 0.0
     half_dt = 0.5 * dt
+    s = inv_r[0]
+    if not uniform:
+        acc3[:] = 0.0
     for j in range(n):                       # pass 2: lambda = dt^-2 D^-1 (g - G_r z); spheres: d -= g - G_r z
         d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, b3, j, rot)
         p = coupled[j]
         mt, mr, it, ir = sm[j, 0], sm[j, 1], sm[j, 2], sm[j, 3]
+        if not uniform:
+            s = inv_r[j]
         for c in range(3):
             r = 3 * j + c
             dc = d0 if c == 0 else (d1 if c == 1 else d2)
-            lr = inv_dt2 * mt * (g[r] - dc)
+            lr = inv_dt2 * mt * (g[r] - dc) * s
             lam[r] = lr
             dv = dt * it * lr
             x[p, c] -= dt * dv
@@ -244,17 +262,31 @@ def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm
             if rot:
                 r2 = 3 * n + r
                 wc = w0 if c == 0 else (w1 if c == 1 else w2)
-                lr2 = inv_dt2 * mr * (g[r2] - 0.5 * wc)
+                lr2 = inv_dt2 * mr * (g[r2] - 0.5 * wc) * s
                 lam[r2] = lr2
                 dw = dt * ir * lr2
                 theta[p, c] -= dt * dw
                 omega[p, c] -= dw
                 work -= half_dt * lr2 * (omega[p, c] + w0c[j, c])
-    for k in range(rnodes.shape[0]):         # FE: G^T lambda = dt^-2 M_r z, u_r += z
+        if not uniform:
+            r = 3 * j
+            m0 = m1 = m2 = 0.0
+            if rot:
+                r2 = 3 * n + r
+                m0, m1, m2 = 0.5 * lam[r2], 0.5 * lam[r2 + 1], 0.5 * lam[r2 + 2]
+            gt_add(slot, N, dNdx, j, lam[r], lam[r + 1], lam[r + 2], m0, m1, m2, acc3)
+    for k in range(rnodes.shape[0]):
         i = rnodes[k]
         q = node_slot[k]
-        for c in range(3):
-            z = b[q + c]
-            f_c[i, c] = inv_dt2 * node_mass[k] * z
-            u[i, c] += z
+        if uniform:                          # FE: G^T lambda = dt^-2 M_r z / r, u_r += z / r
+            for c in range(3):
+                z = b[q + c] * s
+                f_c[i, c] = inv_dt2 * node_mass[k] * z
+                u[i, c] += z
+        else:                                # G^T lambda as scattered, u_r += dt^2 M_r^-1 G^T lambda
+            h = dt * dt * node_inv_mass[k]
+            for c in range(3):
+                fk = acc3[q // 3, c]
+                f_c[i, c] = fk
+                u[i, c] += h * fk
     return work

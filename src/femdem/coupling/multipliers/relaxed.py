@@ -19,6 +19,20 @@ class Relaxed(Multiplier):
         self.relaxation = relaxation if np.ndim(relaxation) else float(relaxation)
         self._inv = 1.0 / np.asarray(relaxation, dtype=float) if np.ndim(relaxation) else 1.0 / self.relaxation
         self.name = "relaxed" if inner.name == "exact" else f"relaxed_{inner.name}"
+        self._inv_sphere = None
+
+    @property
+    def fused(self) -> bool:
+        """Whether `step` is available: over `Exact` with an element-structured G (its two-pass step)."""
+        return getattr(self.inner, "fused", False)
+
+    def step(self, u, x, theta, v, omega, coupled, x0c, v0c, w0c, g, f_c):
+        """`Exact.step` with lambda / r (see there); r per dof is one number per coupled sphere, which all its
+        dofs share (`femdem.coupling.solver.relaxation_per_sphere`)."""
+        if self._inv_sphere is None:
+            inv = self._inv
+            self._inv_sphere = inv if np.ndim(inv) == 0 else np.ascontiguousarray(inv[0:3 * len(coupled):3])
+        return self.inner.step(u, x, theta, v, omega, coupled, x0c, v0c, w0c, g, f_c, inv_r=self._inv_sphere)
 
     def solve(self, g: np.ndarray) -> np.ndarray:
         out = self.inner.solve(g)
