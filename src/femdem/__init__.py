@@ -15,3 +15,10 @@ _os.environ.setdefault("OMP_WAIT_POLICY", "PASSIVE")
 # with numba's workers stalled a 20 us product to 13 ms per step in the coupled solver. One BLAS thread, unless the
 # user sets it (only effective when femdem is imported before numpy, as the CLI does).
 _os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+# Numba's cache keys a kernel on its own file only; femdem's kernels inline helpers from other files, so a cache
+# could outlive a change to them. Stamp every femdem kernel's cache with a digest of the whole package
+# (`femdem.jit_cache`); before any femdem module defines a kernel.
+from femdem.jit_cache import guard as _guard  # noqa: E402
+
+_guard(_os.path.dirname(__file__))
