@@ -218,7 +218,7 @@ class CoupledSolver:
         t0 = time.perf_counter() if self.timing else 0.0
         mult = m.multiplier
         if getattr(mult, "fused", False):
-            # (3)-(5) in two passes over the coupled spheres (exact multipliers; the same to round-off)
+            # (3)-(5) in two passes over the coupled spheres (exact, relaxed; the same to round-off)
             lam, w = mult.step(u, ds.particle_x, ds.particle_theta, ds.particle_v, ds.particle_omega, c,
                                self._x0c, self._v_c0, self._w_c0, self.g, self._f_c)
             self.work_de += w
