@@ -131,7 +131,7 @@ def test_energy_split_adds_up_to_the_spurious_energy():
 
 
 def test_pulse_energy_above_cutoff():
-    from femdem.studies.reflection import energy_above_cutoff
+    from femdem.studies.reflection import above_cutoff_resolved_share, energy_above_cutoff
 
     # against the FFT of the sampled half-sine (T = 1, zero-padded): f_cut T = pulse / pi
     dt, T = 1e-3, 1.0
@@ -141,7 +141,11 @@ def test_pulse_energy_above_cutoff():
     e = np.abs(np.fft.rfft(v)) ** 2
     for pulse in (1.0, 2.0, 4.0):
         assert energy_above_cutoff(pulse) == pytest.approx(e[f > pulse / np.pi].sum() / e.sum(), rel=1e-2)
+        # the part of it below the mesh's Nyquist pi / h: frequencies up to pi c / h, f T < pulse / 2
+        band = e[(f > pulse / np.pi) & (f < pulse / 2.0)].sum() / e[f > pulse / np.pi].sum()
+        assert above_cutoff_resolved_share(pulse) == pytest.approx(band, rel=1e-2)
     assert energy_above_cutoff(12.0) < 1e-3
+    assert above_cutoff_resolved_share(2.0) == pytest.approx(0.837, abs=1e-3)    # the study's pulse
 
 
 def test_reflection_random_packing_quick(tmp_path):

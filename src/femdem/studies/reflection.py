@@ -23,8 +23,10 @@ Protocol (the seed does not publish its own; this one is stated in full in docs/
   FE part's lateral conditions exactly); elastic materials, no damping, no contact detection;
 - the pulse is born in the DE part: the spheres touching x = 0 get a half-sine velocity V sin(pi t / T) for
   0 < t < T, then stay fixed. ``pulse`` = c T / h (c: the FE P-wave speed): 2 by default, which puts 18 % of its
-  energy spectrum above the FE mesh's cut-off 2c/h (lumped linear elements; ``pulse_energy_above_cutoff``);
-  the low-frequency pulse has ``low_pulse`` = 12 (0.03 % above the cut-off);
+  energy spectrum above the FE mesh's cut-off 2c/h (lumped linear elements; ``pulse_energy_above_cutoff``),
+  84 % of that at frequencies 2 .. pi c/h, i.e. wavenumbers the mesh represents in space (below its Nyquist
+  pi/h) but cannot carry in time (``above_cutoff_resolved_share``); the low-frequency pulse has ``low_pulse`` =
+  12 (0.03 % above the cut-off);
 - reflected energy: the energy (kinetic, link and moment-transfer) of the difference between the coupled field
   and the field of a pure-DEM bar cut from the same packing (all spheres to x = L), over the spheres of the
   DE-only part x < L_de - D and the links between them, at **one** time for every n and variant,
@@ -473,6 +475,7 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
                      "fe_cutoff_frequency": 2 * bar.c / bar.h / (2 * np.pi),
                      "pulse_frequency": 1 / info["pulse_duration"],
                      "pulse_energy_above_cutoff": energy_above_cutoff(opts["pulse"]),
+                     "above_cutoff_resolved_share": above_cutoff_resolved_share(opts["pulse"]),
                      "low_pulse_energy_above_cutoff": energy_above_cutoff(opts["low_pulse"]),
                      "spheres": len(bar.r), "probe_spheres": len(bar.probe), "high": info, "low": low_info},
     }
@@ -510,19 +513,36 @@ def reflection_study(outdir: Path, opts: dict) -> dict:
     return summary
 
 
+def _half_sine_spectrum(x):
+    """|V(f)|^2 of the half-sine velocity pulse sin(pi t / T), up to a factor, at x = f T."""
+    d = 1.0 - 4.0 * x * x
+    return (np.cos(np.pi * x) / d) ** 2 if abs(d) > 1e-9 else (np.pi / 4.0) ** 2
+
+
+def _pulse_energy_between(pulse_h: float, lo: float, hi: float) -> float:
+    """Fraction of the half-sine pulse's energy (T = pulse_h h / c) between the frequencies lo c / h and
+    hi c / h (hi = inf: everything above lo)."""
+    from scipy.integrate import quad
+
+    top = 400.0
+    to_x = pulse_h / (2.0 * np.pi)                     # f T = (w / (2 pi)) (pulse_h h / c) at w = 1 c / h
+    total = quad(_half_sine_spectrum, 0.0, top, limit=4000)[0]
+    return float(quad(_half_sine_spectrum, lo * to_x, min(hi * to_x, top), limit=4000)[0] / total)
+
+
 def energy_above_cutoff(pulse_h: float) -> float:
     """Fraction of the energy spectrum of the half-sine velocity pulse V sin(pi t / T), T = pulse_h h / c, above
     the FE cut-off 2 c / h (lumped linear elements): |V(f)|^2 ~ cos^2(pi f T) / (1 - 4 f^2 T^2)^2."""
-    from scipy.integrate import quad
+    return _pulse_energy_between(pulse_h, 2.0, np.inf)
 
-    def spectrum(x):                                   # x = f T
-        d = 1.0 - 4.0 * x * x
-        return (np.cos(np.pi * x) / d) ** 2 if abs(d) > 1e-9 else (np.pi / 4.0) ** 2
 
-    top = 400.0
-    cut = pulse_h / np.pi                              # f_cut T = (c / (pi h)) (pulse_h h / c)
-    total = quad(spectrum, 0.0, top, limit=4000)[0]
-    return float(quad(spectrum, cut, top, limit=4000)[0] / total)
+def above_cutoff_resolved_share(pulse_h: float) -> float:
+    """Of the pulse's energy above the FE cut-off w_c = 2 c / h, the share at wavenumbers below the mesh's
+    Nyquist pi / h (frequencies 2 .. pi c / h in the nearly non-dispersive DE part): waves the mesh can
+    represent in space but cannot carry in time. A remedy that acts on what no FE field fits (the overlap's
+    fine scale) does not see them."""
+    above = energy_above_cutoff(pulse_h)
+    return _pulse_energy_between(pulse_h, 2.0, np.pi) / above if above > 0 else 0.0
 
 
 def _write(outdir: Path, summary: dict, rows: list, layers, opts):
