@@ -6,9 +6,9 @@ steps (3)-(5): residuals, multipliers, corrections of the FE nodes and of the co
 steps (3)-(5) itself. Reported per variant: the time per coupled step and per multiplier step in the fastest
 batch (the least disturbed by other load) and their ratio ``multiplier_share``, the median share over the
 batches, and the multiplier step timed apart on a copy of the state (``isolated_seconds``: its data in cache;
-the difference to the in-step figure is what the rest of the step's traffic costs it). For ``exact``, which
-runs its two-pass fused step (`femdem.coupling.multipliers.exact.Exact.step`), also the four separate kernels
-it replaces (``four_kernels_seconds``).
+the difference to the in-step figure is what the rest of the step's traffic costs it). For ``exact`` and
+``relaxed``, which run the two-pass fused step (`femdem.coupling.multipliers.exact.Exact.step`), also the four
+separate kernels it replaces (``four_kernels_seconds``).
 
 Cases (``--case``): ``slab`` (default) the coupled model of the slab impact without impactor and supports
 (FE 0.8 x 0.6 x 0.08 m in 20 mm hex8, spheres R = 4 mm in the central 0.32 x 0.32 m through the thickness,
