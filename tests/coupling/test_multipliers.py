@@ -200,6 +200,27 @@ def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations, 
         assert np.abs(gw - left * ga[nt:]).max() < 1e-10 * np.abs(ga[nt:]).max()
 
 
+def test_fused_step_prefetches_the_factor(block):
+    """Pass 1 asks for the Cholesky factor ahead of the solve (x86-64: prefetcht0 in the compiled step)."""
+    import platform
+
+    from femdem.coupling.multipliers.exact import _exact_step
+
+    if platform.machine().lower() not in ("x86_64", "amd64"):
+        pytest.skip("the instruction checked is x86-64's")
+    from numba import njit
+
+    from femdem.coupling.kernels import CONTRACT
+
+    br, fe, dem, _ = block
+    sol = CoupledSolver(couple(fe, dem, br, multiplier="exact"))
+    sol.step()
+    sig = _exact_step.signatures[0]
+    fresh = njit(fastmath=CONTRACT)(_exact_step.py_func)        # the cached kernel cannot show its assembly
+    fresh.compile(sig)
+    assert "prefetcht0" in fresh.inspect_asm(sig).lower()
+
+
 def test_fused_step_in_the_solver_follows_the_four_kernel_trajectory(compatible, block):
     """The solver runs `Exact.step` (steps (3)-(5) in two passes); with the same multipliers behind an object
     that offers `solve` only, it runs its four separate kernels. Both give the same trajectory, multiplier work

@@ -27,6 +27,7 @@ from scipy.sparse.linalg import splu
 from femdem.coupling.kernels import CONTRACT, g_at, gt_add
 from femdem.coupling.multipliers import ConstraintSystem, Multiplier
 from femdem.coupling.multipliers.cholesky import Cholesky, node_ordering, sn_solve
+from femdem.dem.prefetch import prefetch_row
 
 
 def overlap_nodes(system: ConstraintSystem) -> np.ndarray:
@@ -209,7 +210,7 @@ def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm
 
     Both passes index the overlap nodes by their slot in the factor's order (u copied to `us` first), and read
     a sphere's masses once (sm[j] = m, I, 1/m, 1/I): the arithmetic of the four kernels it replaces, on less
-    memory traffic. `inv_r`: 1 / r, uniform (inv_r[0]: lambda / r, u_r += z / r) or per sphere (lambda_j / r_j,
+    memory traffic; pass 1 also prefetches the Cholesky factor for the solve that follows it. `inv_r`: 1 / r, uniform (inv_r[0]: lambda / r, u_r += z / r) or per sphere (lambda_j / r_j,
     their G^T scattered into `acc3` in pass 2, then u_r += dt^2 M_r^-1 G^T lambda as `correct_fe_structured`)."""
     n = N.shape[0]
     rot = g.shape[0] > 3 * n
@@ -220,7 +221,13 @@ def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm
         us[q, 0], us[q, 1], us[q, 2] = u[i, 0], u[i, 1], u[i, 2]
     b[:] = 0.0
     b3 = b.reshape((b.shape[0] // 3, 3))     # the same memory, one row per node slot
+    # the factor (2 MB on the slab), evicted by the DEM step, is fetched while pass 1 computes: `per` cache
+    # lines of it per sphere, in the order the forward solve reads them (a hint: no result depends on it)
+    nb = blocks.shape[0]
+    per = (nb + 8 * n - 1) // (8 * n)
     for j in range(n):                       # pass 1: g = [d~ - x0 - K u~; theta~ - H u~], b = G_r^T D^-1 g
+        for t in range(per):
+            prefetch_row(blocks, min(nb - 1, (j * per + t) * 8))
         d0, d1, d2, w0, w1, w2 = g_at(slot, N, dNdx, us, j, rot)
         p = coupled[j]
         r = 3 * j
