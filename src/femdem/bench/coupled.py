@@ -16,10 +16,10 @@ Cases (``--case``): ``slab`` (default) the coupled model of the slab impact with
 itself, built from its case (FE 2.0 x 1.4 x 0.08 m, 27 424 hex8; the same DE part, with the impactor, its
 contacts and the supports; each step is the run's step, `femdem.solver.coupled_part.CoupledPart.step`), so the
 share is that of the paper's application; the spheres are packed in the core and overlap only, as a case without
-a packing file does (the study cuts them from a packing of the whole slab); ``bar`` the reflection study's bar with the random packing
-and a ``--layers``-layer overlap; ``patch`` the patch study's block (most spheres coupled); ``block`` a
-cube-in-cube block (``--block N C``: N^3 hex8 of ``--elem-size``, the central C^3 DE-only, one overlap layer,
-spheres of ``--radius``).
+a packing file does (the study cuts them from a packing of the whole slab); ``bar`` the reflection study's bar
+with the random packing and a ``--layers``-layer overlap; ``patch`` the patch study's block (most spheres
+coupled); ``block`` a cube-in-cube block (``--block N C``: N^3 hex8 of ``--elem-size``, the central C^3
+DE-only, one overlap layer, spheres of ``--radius``).
 
 Clock: ``cpu`` (thread CPU time, the default with one thread) does not count the time other jobs hold the core
 (it still pays for their cache pollution); with more than one thread only ``wall`` measures the step.
@@ -103,6 +103,7 @@ def study_slab_part(multiplier: str):
     from femdem.case.builder import build
     from femdem.case.load import load_case
     from femdem.case.resolved import to_toml
+    from femdem.solver.coupled_part import CoupledPart
     from femdem.studies.slab import parse_options, slab_case
 
     case = slab_case(parse_options({"multiplier": multiplier}, False), "coupled")
@@ -110,7 +111,7 @@ def study_slab_part(multiplier: str):
         path = Path(tmp) / "slab.toml"
         path.write_text(to_toml(case))
         built = build(load_case(path))
-    (part,) = [p for p in built.parts if hasattr(getattr(p, "solver", None), "multiplier_seconds")]
+    (part,) = [p for p in built.parts if isinstance(p, CoupledPart)]
     return part
 
 
@@ -270,7 +271,8 @@ def run(args) -> dict:
            "clock": clock, "build_seconds": build_seconds, "variants": {}}
     for name in variants:
         model = models[name]
-        inner = getattr(_coupled_model(model).multiplier, "inner", _coupled_model(model).multiplier)
+        mult = _coupled_model(model).multiplier
+        inner = getattr(mult, "inner", mult)
         factor = getattr(inner, "factor", None)
         r = {"setup_seconds": setup[name], "overlap_nodes": getattr(inner, "n_overlap_nodes", None),
              "factor_entries": None if factor is None else int(factor.nnz)}

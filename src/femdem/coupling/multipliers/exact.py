@@ -210,8 +210,9 @@ def _exact_step(slot, N, dNdx, u, x, theta, v, omega, coupled, x0c, v0c, w0c, sm
 
     Both passes index the overlap nodes by their slot in the factor's order (u copied to `us` first), and read
     a sphere's masses once (sm[j] = m, I, 1/m, 1/I): the arithmetic of the four kernels it replaces, on less
-    memory traffic; pass 1 also prefetches the Cholesky factor for the solve that follows it. `inv_r`: 1 / r, uniform (inv_r[0]: lambda / r, u_r += z / r) or per sphere (lambda_j / r_j,
-    their G^T scattered into `acc3` in pass 2, then u_r += dt^2 M_r^-1 G^T lambda as `correct_fe_structured`)."""
+    memory traffic; pass 1 also prefetches the Cholesky factor for the solve that follows it.
+    `inv_r`: 1 / r, uniform (inv_r[0]: lambda / r, u_r += z / r) or per sphere (lambda_j / r_j, their G^T
+    scattered into `acc3` in pass 2, then u_r += dt^2 M_r^-1 G^T lambda as `correct_fe_structured`)."""
     n = N.shape[0]
     rot = g.shape[0] > 3 * n
     inv_dt2 = 1.0 / (dt * dt)
