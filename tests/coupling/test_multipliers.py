@@ -187,17 +187,16 @@ def test_fused_exact_step_equals_the_four_kernels(compatible, block, rotations, 
     for a, b in ((ua, ub), (xa, xb), (ta, tb), (va, vb), (wa, wb)):
         np.testing.assert_allclose(b, a, rtol=0, atol=1e-12 * np.abs(a).max())
     assert work_b == pytest.approx(work_a, rel=1e-9, abs=1e-12 * abs(work_a))
-    if variant == "relaxed_linear":            # no closed form for what is left of the mismatch
-        return
     # and the corrected state meets the constraints, d - x0 = K u, theta = H u; relaxed: 1 - 1/r of the residual
-    # is left (d and u both move by 1/r of the exact correction)
-    left = 1.0 - 1.0 / model.relaxation if variant == "relaxed" else 0.0
-    nt = 3 * model.n_coupled
-    gd = (xb[c] - x0c).reshape(-1) - model.K @ ub.reshape(-1)
-    assert np.abs(gd - left * ga[:nt]).max() < 1e-10 * np.abs(ga).max()
-    if rotations:
-        gw = tb[c].reshape(-1) - model.H @ ub.reshape(-1)
-        assert np.abs(gw - left * ga[nt:]).max() < 1e-10 * np.abs(ga[nt:]).max()
+    # is left (d and u both move by 1/r of the exact correction); a profile has no closed form for what is left
+    if variant != "relaxed_linear":
+        left = 1.0 - 1.0 / model.relaxation if variant == "relaxed" else 0.0
+        nt = 3 * model.n_coupled
+        gd = (xb[c] - x0c).reshape(-1) - model.K @ ub.reshape(-1)
+        assert np.abs(gd - left * ga[:nt]).max() < 1e-10 * np.abs(ga).max()
+        if rotations:
+            gw = tb[c].reshape(-1) - model.H @ ub.reshape(-1)
+            assert np.abs(gw - left * ga[nt:]).max() < 1e-10 * np.abs(ga[nt:]).max()
 
 
 def test_fused_step_prefetches_the_factor(block):
