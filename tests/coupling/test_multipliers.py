@@ -328,7 +328,7 @@ def test_linear_profile_divides_each_row_by_its_spheres_r(compatible, block, rot
     assert linear.relaxation == uniform.relaxation == pytest.approx(br.de_layers)
     assert linear.relaxation_profile == "linear" and uniform.relaxation_profile == "uniform"
     r_c = 1.0 + 2.0 * (br.de_layers - 1.0) * (1.0 - br.particle_alpha[br.coupled])   # the documented formula
-    assert 1.0 <= r_c.min() < r_c.max() <= 2.0 * br.de_layers - 1.0
+    assert r_c.min() >= 1.0 and r_c.min() < r_c.max() <= 2.0 * br.de_layers - 1.0
     g = np.random.default_rng(4).standard_normal(uniform.G.shape[0]) * 1e-9
     lam_u = uniform.multiplier.solve(g).copy()
     lam_l = linear.multiplier.solve(g)
