@@ -192,3 +192,55 @@ def test_ctrl_c_writes_a_checkpoint(tmp_path, write_case):
     ck = read_checkpoint(kept / "checkpoint.npz")
     assert int(ck["step"]) > 0 and not out.exists()
     assert not list(tmp_path.glob(".long.tmp-*"))
+
+
+@pytest.mark.parametrize("duration, dt, frames, interval", [
+    (1.5e-3, 4.4947e-7, 15, None),       # the slab example: 15 frames, dt does not divide the interval
+    (1.2e-4, 1.0e-7, 4, None),           # dt divides it
+    (2.0e-4, 1.96e-6, 20, 5e-6),         # an interval of 2.55 steps (the user guide's fe_bar_wave example)
+    (1.0e-4, 3.0e-6, 20, 1e-6),          # an interval shorter than a step: one frame a step
+])
+def test_frames_fall_on_the_multiples_of_the_interval(duration, dt, frames, interval):
+    """`frames` frames after t = 0 (or one at or after each multiple of `interval`), each within one step after
+    its time, the last at the end."""
+    from types import SimpleNamespace
+
+    from femdem.solver.run import schedule
+
+    case = SimpleNamespace(run=SimpleNamespace(duration=duration, checkpoint_every=0),
+                           output=SimpleNamespace(interval=interval, frames=frames, history_interval=None))
+    sched = schedule(SimpleNamespace(case=case), dt)
+    steps = sorted(sched.frame_steps)
+    assert steps[-1] == sched.n_steps and sched.n_steps * dt >= duration * (1 - 1e-12)
+    if interval is None:
+        assert len(steps) == frames
+        targets = [k * duration / frames for k in range(1, frames + 1)]
+    elif interval >= dt:
+        targets = [k * interval for k in range(1, int(duration / interval * (1 + 1e-12)) + 1)]
+        assert len(steps) == len(targets) + (steps[-1] * dt > targets[-1] + dt)
+    else:
+        assert steps == list(range(1, sched.n_steps + 1))
+        return
+    for s, t in zip(steps, targets):
+        assert t * (1 - 1e-12) <= s * dt < t + dt
+
+
+def test_finish_hook_writes_into_the_folder_before_it_is_out(tmp_path):
+    """`run_case(finish=...)` sees the complete temporary folder (the demo's plots go there), and `source`
+    names the case in summary.json and case.toml (the demo's case has no file of its own)."""
+    from femdem.case.load import load_case
+    from femdem.solver.run import run_case
+
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+    out, seen = tmp_path / "out", []
+
+    def finish(folder):
+        assert not out.exists() and (folder / "summary.json").is_file() and (folder / "history.png").is_file()
+        (folder / "extra.png").write_bytes(b"png")
+        seen.append(folder)
+
+    summary = run_case(load_case(case), out, log=lambda *a: None, source="built-in case", finish=finish)
+    assert len(seen) == 1 and seen[0] != out and (out / "extra.png").read_bytes() == b"png"
+    assert summary["case"] == json.loads((out / "summary.json").read_text())["case"] == "built-in case"
+    assert (out / "case.toml").read_text().startswith("# femdem resolved case (from built-in case")

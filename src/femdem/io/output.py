@@ -2,7 +2,9 @@
 
 A run writes into a hidden temporary sibling of its output folder and renames it into place only when
 complete, so an interrupted or failed run never leaves a folder that looks finished and never destroys
-the previous results.
+the previous results. Only an earlier femdem output (a folder holding `MARKER` or a summary.json), an empty
+folder or a new path is replaced: `check_output_target` refuses a file, a folder that holds the working
+directory and any other folder, before anything runs.
 """
 
 from __future__ import annotations
@@ -17,20 +19,74 @@ from typing import Iterator
 
 import numpy as np
 
+from femdem.errors import InputError
+
+#: written into every output folder: what marks a folder that a later run with the same --out may replace
+MARKER = ".femdem-output"
+
+
+def is_output_dir(path: Path) -> bool:
+    """Whether `path` is a folder femdem wrote (its marker, or a summary.json from before the marker)."""
+    return path.is_dir() and ((path / MARKER).is_file() or (path / "summary.json").is_file())
+
+
+def check_output_target(target: str | os.PathLike) -> Path:
+    """The resolved output folder `target`, or InputError if writing it would destroy what femdem did not write."""
+    given, target = target, Path(target).resolve()
+    if target.exists() and not target.is_dir():
+        raise InputError(f"--out {given}: is a file; femdem writes a folder of results there (give another --out)")
+    cwd = Path.cwd().resolve()
+    if target == cwd or target in cwd.parents:
+        raise InputError(f"--out {given}: holds the current folder, and an output folder is replaced as a whole "
+                         "(give a new folder, or an earlier output's)")
+    if target.is_dir() and not is_output_dir(target) and any(target.iterdir()):
+        raise InputError(f"--out {given}: is a folder that femdem did not write (no summary.json or {MARKER}); "
+                         "an output folder is replaced as a whole (give a new folder, or an earlier output's)")
+    return target
+
+
+def make_parents(path: Path) -> list[Path]:
+    """Create the missing ancestors of `path`; returns those created, deepest first (for `remove_empty`)."""
+    missing = [p for p in path.parents if not p.exists()]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return missing
+
+
+def remove_empty(folders: list[Path]) -> None:
+    """Remove the folders `make_parents` created, deepest first, as long as they are empty."""
+    for p in folders:
+        try:
+            p.rmdir()
+        except OSError:
+            return
+
+
+def new_tmp_dir(target: Path) -> Path:
+    """A hidden temporary sibling of `target`, with the usual permissions (mkdtemp's are owner-only) and the
+    marker of an output folder."""
+    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    umask = os.umask(0o022)
+    os.umask(umask)
+    tmp.chmod(0o777 & ~umask)
+    (tmp / MARKER).write_text("written by femdem; a later run with the same --out replaces this folder\n")
+    return tmp
+
 
 @contextlib.contextmanager
 def atomic_output_dir(target: str | os.PathLike) -> Iterator[Path]:
-    """Yield a fresh temporary folder that replaces `target` on success.
+    """Yield a fresh temporary folder that replaces `target` on success (`check_output_target` first).
 
-    On an exception the temporary folder is removed and `target` is left untouched.
+    On an exception the temporary folder, and the parent folders made for it, are removed and `target` is left
+    untouched.
     """
-    target = Path(target).resolve()
-    target.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
+    target = check_output_target(target)
+    made = make_parents(target)
+    tmp = new_tmp_dir(target)
     try:
         yield tmp
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
+        remove_empty(made)
         raise
     replace_dir(tmp, target)
 

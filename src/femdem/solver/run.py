@@ -4,7 +4,8 @@
     temporary folder .OUT.tmp-*                  case.toml, run.log, history.csv, *.pvd/*.vtu, checkpoint.npz
     loop:  part.step(record)                     every step
            history row + NaN/energy check        every `history_every` steps
-           ParaView frame                        every `frame_every` steps (and at the start and the end)
+           ParaView frame                        at the first step at or after each multiple of the frame
+                                                 interval (and at the start and the end)
            checkpoint                            every `run.checkpoint_every` steps and at the end
     rename .OUT.tmp-* → OUT                      only when complete
 
@@ -19,7 +20,6 @@ import math
 import os
 import shutil
 import signal
-import tempfile
 import time as _time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,7 +30,7 @@ from femdem.case.resolved import resolved_dict, to_toml
 from femdem.errors import InputError, SimulationError
 from femdem.io.checkpoint import read_checkpoint, write_checkpoint
 from femdem.io.history import HistoryWriter
-from femdem.io.output import write_summary
+from femdem.io.output import check_output_target, is_output_dir, new_tmp_dir, write_summary
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -46,18 +46,30 @@ class RunInterrupted(Exception):
 @dataclass
 class Schedule:
     n_steps: int
-    frame_every: int
+    frame_steps: frozenset    # steps after which a frame is written (besides the one at t = 0)
+    frame_interval: float     # [s]
     history_every: int
     checkpoint_every: int
 
 
+def _first_step_at(t: float, dt: float) -> int:
+    """The first step whose end time (step x dt) reaches `t`, to round-off."""
+    return math.ceil(t / dt * (1.0 - 1e-12))
+
+
 def schedule(loaded: LoadedCase, dt: float) -> Schedule:
+    """Steps of a run, and when it writes frames, history rows and checkpoints.
+
+    Frames fall on the multiples k x interval of the frame interval (``output.interval``, or run.duration /
+    output.frames): at the first step at or after each, so their spacing is the interval's to within one step
+    and ``frames`` gives that many after the one at t = 0; the last step always writes one."""
     run, out = loaded.case.run, loaded.case.output
-    n = max(1, math.ceil(run.duration / dt * (1.0 - 1e-12)))
+    n = max(1, _first_step_at(run.duration, dt))
     interval = out.interval if out.interval is not None else run.duration / out.frames
-    frame_every = max(1, round(interval / dt))
+    n_frames = math.floor(run.duration / interval * (1.0 + 1e-12))
+    frames = frozenset(min(n, max(1, _first_step_at(k * interval, dt))) for k in range(1, n_frames + 1)) | {n}
     hist = out.history_interval if out.history_interval is not None else interval / 10.0
-    return Schedule(n, frame_every, max(1, round(hist / dt)), run.checkpoint_every)
+    return Schedule(n, frames, interval, max(1, round(hist / dt)), run.checkpoint_every)
 
 
 class _Log:
@@ -121,13 +133,16 @@ def _carry_outputs(src: Path, dst: Path, parts, step: int, t: float) -> bool:
 
 
 def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.PathLike | None = None,
-             log=print) -> dict:
+             log=print, source: str | None = None, finish=None) -> dict:
     """Run a validated case into the folder `out`; returns the summary (also written as summary.json).
+
+    source: how summary.json and case.toml name the case (default: the case file's path); finish(folder): called
+    on the complete folder before it becomes `out` (the demo's plots), so that `out` is never without them.
 
     Raises `InputError` (bad input; nothing written), `SimulationError` (instability; partial folder kept as
     ``OUT.failed``) or `RunInterrupted` (Ctrl-C; ``OUT.interrupted``).
     """
-    out = Path(out).resolve()
+    out = check_output_target(out)
     ckpt = read_checkpoint(restart) if restart is not None else None
     if ckpt is not None:
         diff = _first_difference(_model_sections(str(ckpt["case"])), _model_sections(
@@ -143,12 +158,12 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         raise InputError(f"{loaded.path}: run.duration = {loaded.case.run.duration:g}: the checkpoint is already at "
                          f"t = {float(ckpt['time']):.6g} s (step {step0}); give a longer duration to continue")
     case_text = to_toml(resolved_dict(loaded, built.info.get("dem")),
-                        header=f"femdem resolved case (from {loaded.path}"
+                        header=f"femdem resolved case (from {source or loaded.path}"
                                + (f", --set {' '.join(f'{k}={v}' for k, v in loaded.overrides.items())}"
                                   if loaded.overrides else "") + "); SI units")
 
     out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=out.parent))
+    tmp = new_tmp_dir(out)
     logf = None
     history = None
     interrupted = []
@@ -164,8 +179,9 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             logf(p.describe())
             log(p.describe())
         line = (f"dt = {dt:.4g} s ({dt / built.dt_critical:.3g} x the stable limit {built.dt_critical:.4g} s); "
-                f"{sched.n_steps} steps to t = {loaded.case.run.duration:g} s; frame every {sched.frame_every}, "
-                f"history every {sched.history_every}, checkpoint every {sched.checkpoint_every or 'end'} steps")
+                f"{sched.n_steps} steps to t = {loaded.case.run.duration:g} s; a frame every "
+                f"{sched.frame_interval:.4g} s ({len(sched.frame_steps)} after t = 0), history every "
+                f"{sched.history_every}, checkpoint every {sched.checkpoint_every or 'end'} steps")
         logf(line)
         log(line)
         carried = False
@@ -225,7 +241,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                     raise SimulationError(f"step {step}: {exc}") from None
                 if rec:
                     record(step, scheduled)
-                if step % sched.frame_every == 0 or step == sched.n_steps:
+                if step in sched.frame_steps:
                     for p in parts:
                         p.write_frame(tmp)
                 if sched.checkpoint_every and step % sched.checkpoint_every == 0 and step < sched.n_steps:
@@ -243,7 +259,8 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         wall = _time.perf_counter() - t_wall
         checkpoint(sched.n_steps)
         summary = {
-            "status": "complete", "case": str(loaded.path.resolve()), "time": parts[0].time, "steps": sched.n_steps,
+            "status": "complete", "case": source or str(loaded.path.resolve()), "time": parts[0].time,
+            "steps": sched.n_steps,
             "dt": dt, "dt_critical": built.dt_critical, "wall_seconds": wall,
             "steps_per_second": (sched.n_steps - step0) / wall if wall > 0 else None,
             "restart_from": str(Path(restart).resolve()) if restart else None, "restart_step": step0,
@@ -262,6 +279,8 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         from femdem.io.history import plot_history
 
         plot_history(tmp / "history.csv", tmp / "history.png")
+        if finish is not None:
+            finish(tmp)
         logf.close()
         logf = None
         _replace(tmp, out)
@@ -330,7 +349,12 @@ def _ckpt_step(folder: Path):
 
 
 def _keep(tmp: Path, out: Path, what: str) -> Path:
-    dest = out.with_name(f"{out.name}.{what}")
+    """Rename the partial folder to OUT.failed / OUT.interrupted, replacing an earlier one that femdem wrote
+    (another file or folder of that name is kept: the first free OUT.what-2, -3 ... is used instead)."""
+    dest, k = out.with_name(f"{out.name}.{what}"), 1
+    while dest.exists() and not is_output_dir(dest):
+        k += 1
+        dest = out.with_name(f"{out.name}.{what}-{k}")
     if dest.exists():
         shutil.rmtree(dest)
     os.replace(tmp, dest)

@@ -27,13 +27,16 @@ def run_demo(out: Path, quiet: bool = False) -> int:
     from femdem.solver.run import run_case
     from femdem.studies.slab import FULL, plot_damage, plot_run
 
+    def plots(folder: Path) -> None:
+        plot_damage(folder / "damage.png", [("coupled FE/DE", folder)], FULL)
+        plot_run(folder / "displacement.png", folder)
+
     out = Path(out)
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "slab_impact.toml"
         path.write_text(demo_case_text())
-        summary = run_case(load_case(path), out, log=(lambda *a: None) if quiet else print)
-    plot_damage(out / "damage.png", [("coupled FE/DE", out)], FULL)
-    plot_run(out / "displacement.png", out)
+        summary = run_case(load_case(path), out, log=(lambda *a: None) if quiet else print,
+                           source="femdem demo (its built-in case: examples/slab_impact.toml)", finish=plots)
     cp = summary["coupled"]
     print(json.dumps({"spheres": cp["dem"]["n_particles"], "fe_elements": cp["fem"]["n_elems"],
                       "wall_seconds": round(summary["wall_seconds"], 1),
