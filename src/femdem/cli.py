@@ -145,7 +145,9 @@ def _cmd_study(args) -> int:
     with atomic_output_dir(out) as tmp:
         summary = args.study_module.run(tmp, quick=args.quick, options=options, args=args)
         write_summary(tmp, summary)
-    print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, (dict, list))}, default=float))
+    headline = getattr(args.study_module, "HEADLINE", ())      # nested figures worth a line of their own
+    print(json.dumps({k: v for k, v in summary.items() if not isinstance(v, (dict, list)) or k in headline},
+                     default=float))
     print(f"results in {out}/ (summary.json)")
     return 0
 

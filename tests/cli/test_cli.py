@@ -99,3 +99,83 @@ def test_params_file_errors(tmp_path, capsys):
     rc = main(["study", "uniaxial", "--quick", "--quiet", "--params", str(bad), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert rc == 2 and "malformed TOML" in err and len(err.strip().splitlines()) == 1
+
+
+FE_CASE = """
+[fem]
+box = { lo = [0.0, 0.0, 0.0], hi = [0.2, 0.02, 0.02], elem_size = 0.01 }
+
+[[supports]]
+name = "end"
+region = { shape = "plane", axis = "x", value = 0.0 }
+velocity = { x = 1.0 }
+
+[run]
+duration = 2e-5
+"""
+
+
+def _one_line_error(capsys, rc):
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    return err
+
+
+def test_out_never_destroys_what_femdem_did_not_write(tmp_path, capsys, monkeypatch):
+    """--out on a plain file, on a folder of the user's files or on the current folder: refused, all kept."""
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+    notes = tmp_path / "notes.txt"
+    notes.write_text("mine")
+    err = _one_line_error(capsys, main(["run", str(case), "--out", str(notes), "--quiet"]))
+    assert "is a file" in err and notes.read_text() == "mine"
+    err = _one_line_error(capsys, main(["study", "patch", "--quick", "--quiet", "--out", str(tmp_path)]))
+    assert "did not write" in err and notes.read_text() == "mine" and case.read_text() == FE_CASE
+    monkeypatch.chdir(tmp_path)
+    err = _one_line_error(capsys, main(["run", str(case), "--out", ".", "--quiet"]))
+    assert "holds the current folder" in err and sorted(p.name for p in tmp_path.iterdir()) == ["case.toml",
+                                                                                                "notes.txt"]
+
+
+def test_out_replaces_an_earlier_output_and_fills_an_empty_folder(tmp_path, capsys):
+    """A folder femdem wrote is replaced by the next run into it; an empty folder is used; the folder gets the
+    usual permissions (the umask's, not the temporary folder's owner-only ones)."""
+    import os
+    import stat
+
+    from femdem.io.output import MARKER
+
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+    out = tmp_path / "out"
+    out.mkdir()
+    old = os.umask(0o022)
+    try:
+        assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    finally:
+        os.umask(old)
+    assert (out / MARKER).is_file() and (out / "summary.json").is_file()
+    assert stat.S_IMODE(out.stat().st_mode) == 0o755
+    (out / "summary.json").write_text("{}")
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    assert (out / "summary.json").read_text() != "{}"
+
+
+def test_bad_study_option_leaves_no_folders(tmp_path, capsys):
+    out = tmp_path / "a" / "b" / "c"
+    _one_line_error(capsys, main(["study", "patch", "--quick", "--quiet", "--set", "stepz=10", "--out", str(out)]))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_study_prints_its_headline_figures(tmp_path, capsys):
+    """The JSON line of `femdem study` carries the top-level numbers and the study's nested headline figures."""
+    import json
+
+    from femdem.studies import patch
+
+    assert main(["study", "patch", "--quick", "--quiet", "--out", str(tmp_path / "p")]) == 0
+    line = json.loads(capsys.readouterr().out.strip().splitlines()[0])
+    summary = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert patch.HEADLINE == ("energy_drift",)
+    assert line["energy_drift"] == summary["energy_drift"] and line["force_residual"] == summary["force_residual"]
+    assert "variants" not in line

@@ -33,6 +33,8 @@ DESCRIPTION = "coupled block: rigid translation without spurious force, momentum
 VARIANTS = ("exact", "diagonal", "relaxed", "relaxed_diagonal", "penalty", "penalty_min", "exact_translations",
             "relaxed_linear", "relaxed_diagonal_linear")
 
+#: the summary's nested figures `femdem study` prints besides its top-level numbers
+HEADLINE = ("energy_drift",)
 FULL = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 10_000, "steps_translation": 1000, "velocity": 1.0,
         "seed": 1, "variants": ",".join(VARIANTS)}
 QUICK = {"radius": 1.0e-3, "elem_size": 4.0e-3, "steps": 400, "steps_translation": 100, "velocity": 1.0,

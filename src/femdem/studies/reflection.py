@@ -74,6 +74,8 @@ STUDIED = METHODS + LINEAR
 SEED_TABLE = {"exact": [0, 0, 0, 0], "diagonal": [0, 16, 20, 23], "relaxed": [0, 56, 82, 84],
               "relaxed_diagonal": [0, 94, 96, 98]}
 
+#: the summary's nested figures `femdem study` prints besides its top-level numbers (the study's contract keys)
+HEADLINE = ("attenuation_percent", "reflected_fraction", "low_frequency_loss_percent")
 FULL = {"radius": 1.0e-3, "spread": 0.3, "seed": 3, "packings": 3, "ratio": 4.0, "layers": "0,3,6,9",
         "pulse": 2.0, "low_pulse": 12.0, "velocity": 1.0, "de_length": 18.0, "fe_length": 10.0, "sensitivity": 1,
         "width": 4.0, "lateral": "walls", "packing": "lattice", "relaxation_factor": 1.0}
