@@ -64,8 +64,8 @@ def test_malformed_toml_names_the_line(tmp_path, capsys, write_case):
 
 @pytest.mark.parametrize("edit, message", [
     (('region = { shape = "box", lo = [0.0, 0.0, 0.0], hi = [0.012, 0.012, 0.024] }\nradius = 1.2e-3',
-      'file = "missing.txt"'), "missing.txt: packing file not found"),
-    (("gamma = 1.05", 'params = "nowhere.toml"'), "nowhere.toml: parameter file not found"),
+      'file = "missing.txt"'), 'case.toml: dem.packing.file = "missing.txt": packing file not found ('),
+    (("gamma = 1.05", 'params = "nowhere.toml"'), 'case.toml: dem.params = "nowhere.toml": parameter file not found ('),
 ])
 def test_missing_files(tmp_path, capsys, write_case, edit, message):
     path = write_case(DEM_CASE.replace(*edit))

@@ -99,7 +99,7 @@ def dem_params(loaded: LoadedCase):
 
     dem = loaded.case.dem
     if dem.params is not None:
-        base, density = read_params(loaded.resolve_path(dem.params))
+        base, density = read_params(loaded.existing_file("dem.params", dem.params, "parameter file"))
     else:
         base, density = DEFAULT_PARAMS, DEFAULT_DENSITY
     values = params_to_dict(base, density)
@@ -118,7 +118,7 @@ def dem_packing(loaded: LoadedCase):
 
     pk = loaded.case.dem.packing
     if pk.file is not None:
-        x, r = read_packing(loaded.resolve_path(pk.file))
+        x, r = read_packing(loaded.existing_file("dem.packing.file", pk.file, "packing file"))
         lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
         return x, r, float(np.prod(hi - lo))
     region = region_object(pk.region)

@@ -38,6 +38,13 @@ class LoadedCase:
         p = Path(value).expanduser()
         return p if p.is_absolute() else (self.folder / p)
 
+    def existing_file(self, key: str, value: str, what: str) -> Path:
+        """`resolve_path(value)`, or InputError naming the case, the key and where it looked."""
+        p = self.resolve_path(value)
+        if not p.is_file():
+            raise InputError(f'{self.path}: {key} = "{value}": {what} not found ({p.resolve()})')
+        return p
+
 
 def read_toml(path: Path) -> dict:
     if not path.exists():
