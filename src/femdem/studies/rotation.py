@@ -13,7 +13,7 @@ Two measures, both over the interior spheres j:
 
 - ``mean_relative_error`` / ``max_relative_error``: **per sphere**, ``|theta_j - Omega| / |Omega|``. This is what
   the coupling's rotation constraint ties (theta_j = H u at X_j, sphere by sphere), so it is the figure kept
-  under the DESIGN.md key.
+  under the study's contract key.
 - ``local_mean_relative_error`` / ``local_max_relative_error``: the volume-weighted mean of theta over the spheres
   whose centre lies within ``neighbourhood`` mean diameters (default 2, a ball one FE element of the reflection
   study across) of X_j, against Omega: the rotation *field* the packing carries at the scale of an element.
