@@ -198,11 +198,15 @@ def test_ctrl_c_writes_a_checkpoint(tmp_path, write_case):
     (1.5e-3, 4.4947e-7, 15, None),       # the slab example: 15 frames, dt does not divide the interval
     (1.2e-4, 1.0e-7, 4, None),           # dt divides it
     (2.0e-4, 1.96e-6, 20, 5e-6),         # an interval of 2.55 steps (the user guide's fe_bar_wave example)
+    (1.0e-5, 1.0e-6, 20, 9e-6),          # the duration no multiple of the interval: frames at steps 9 and 10
+    (1.0e-4, 1.0e-6, 20, 3e-5),          # the same, 3 multiples and the end
     (1.0e-4, 3.0e-6, 20, 1e-6),          # an interval shorter than a step: one frame a step
+    (1.0e-3, 1.0e-6, 20, 1e-15),         # ... however short (no list of 1e12 frame times is made)
 ])
 def test_frames_fall_on_the_multiples_of_the_interval(duration, dt, frames, interval):
     """`frames` frames after t = 0 (or one at or after each multiple of `interval`), each within one step after
-    its time, the last at the end."""
+    its time, and one at the end."""
+    import math
     from types import SimpleNamespace
 
     from femdem.solver.run import schedule
@@ -210,19 +214,22 @@ def test_frames_fall_on_the_multiples_of_the_interval(duration, dt, frames, inte
     case = SimpleNamespace(run=SimpleNamespace(duration=duration, checkpoint_every=0),
                            output=SimpleNamespace(interval=interval, frames=frames, history_interval=None))
     sched = schedule(SimpleNamespace(case=case), dt)
-    steps = sorted(sched.frame_steps)
-    assert steps[-1] == sched.n_steps and sched.n_steps * dt >= duration * (1 - 1e-12)
+    n = sched.n_steps
+    steps = [s for s in range(1, n + 1) if sched.is_frame(s)]
+    assert steps[-1] == n and n * dt >= duration * (1 - 1e-12) and len(steps) == sched.n_frames
+    if interval is not None and interval < dt:
+        assert steps == list(range(1, n + 1))
+        return
+    every = duration / frames if interval is None else interval
+    targets = [k * every for k in range(1, math.floor(duration / every * (1 + 1e-12)) + 1)]
+    last_on_target = math.ceil(targets[-1] / dt * (1 - 1e-12)) == n
+    assert len(steps) == len(targets) + (not last_on_target)
     if interval is None:
         assert len(steps) == frames
-        targets = [k * duration / frames for k in range(1, frames + 1)]
-    elif interval >= dt:
-        targets = [k * interval for k in range(1, int(duration / interval * (1 + 1e-12)) + 1)]
-        assert len(steps) == len(targets) + (steps[-1] * dt > targets[-1] + dt)
-    else:
-        assert steps == list(range(1, sched.n_steps + 1))
-        return
     for s, t in zip(steps, targets):
         assert t * (1 - 1e-12) <= s * dt < t + dt
+    if (duration, interval) == (1.0e-5, 9e-6):
+        assert steps == [9, 10]
 
 
 def test_finish_hook_writes_into_the_folder_before_it_is_out(tmp_path):
@@ -244,3 +251,88 @@ def test_finish_hook_writes_into_the_folder_before_it_is_out(tmp_path):
     assert len(seen) == 1 and seen[0] != out and (out / "extra.png").read_bytes() == b"png"
     assert summary["case"] == json.loads((out / "summary.json").read_text())["case"] == "built-in case"
     assert (out / "case.toml").read_text().startswith("# femdem resolved case (from built-in case")
+
+
+def test_a_failed_restart_keeps_the_checkpoint_it_started_from(tmp_path, write_case, monkeypatch):
+    """Restarting from OUT.failed and failing again before the next checkpoint: the new OUT.failed, which
+    replaces the old one, holds the checkpoint the restart started from."""
+    import femdem.fem
+
+    real = femdem.fem.critical_time_step
+    monkeypatch.setattr(femdem.fem, "critical_time_step", lambda model: 3.0 * real(model))
+    case = write_case(FE_CASE.replace("duration = 4e-5", "duration = 4e-4\ncheckpoint_every = 20"))
+    out, failed = tmp_path / "fe", tmp_path / "fe.failed"
+    with pytest.raises(SimulationError):
+        main(["run", str(case), "--out", str(out), "--quiet", "--debug"])
+    step0 = int(read_checkpoint(failed / "checkpoint.npz")["step"])
+    case.write_text(case.read_text().replace("checkpoint_every = 20", "checkpoint_every = 100000"))
+    with pytest.raises(SimulationError) as info:
+        main(["run", str(case), "--out", str(out), "--restart", str(failed / "checkpoint.npz"), "--quiet",
+              "--debug"])
+    assert f"(step {step0})" in str(info.value)
+    assert int(read_checkpoint(failed / "checkpoint.npz")["step"]) == step0
+
+
+def test_keep_never_replaces_what_femdem_did_not_write(tmp_path, monkeypatch):
+    """OUT.failed that is a user's file, a link, or holds the working directory is kept; -2, -3 ... are used."""
+    from femdem.io.output import MARKER
+    from femdem.solver.run import _keep
+
+    out = tmp_path / "r"
+
+    def partial():
+        d = tmp_path / f".r.tmp-{len(list(tmp_path.iterdir()))}"
+        d.mkdir()
+        (d / MARKER).write_text("")
+        return d
+
+    (tmp_path / "r.failed").write_text("mine")
+    assert _keep(partial(), out, "failed") == tmp_path / "r.failed-2"
+    target = tmp_path / "elsewhere"
+    target.mkdir()
+    (target / MARKER).write_text("")
+    (tmp_path / "r.interrupted").symlink_to(target)
+    assert _keep(partial(), out, "interrupted") == tmp_path / "r.interrupted-2"
+    assert (tmp_path / "r.failed").read_text() == "mine" and (target / MARKER).exists()
+    monkeypatch.chdir(tmp_path / "r.failed-2")
+    assert _keep(partial(), out, "failed") == tmp_path / "r.failed-3"
+    assert (tmp_path / "r.failed-2").is_dir()
+    monkeypatch.chdir(tmp_path)
+    assert _keep(partial(), out, "failed") == tmp_path / "r.failed-2"    # an earlier femdem folder: replaced
+
+
+def test_a_failed_finish_keeps_the_run(tmp_path):
+    """A plot that fails in `finish` costs a warning, not the run."""
+    from femdem.case.load import load_case
+    from femdem.solver.run import run_case
+
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+    lines = []
+
+    def finish(folder):
+        raise ValueError("no display")
+
+    run_case(load_case(case), tmp_path / "out", log=lines.append, finish=finish)
+    assert (tmp_path / "out" / "summary.json").is_file() and (tmp_path / "out" / "checkpoint.npz").is_file()
+    assert any("not all written (ValueError: no display)" in str(x) for x in lines)
+
+
+def test_ctrl_c_while_the_last_outputs_are_written_keeps_the_run(tmp_path):
+    """Ctrl-C after the last step (here: in `finish`) keeps the folder, final checkpoint included, as
+    OUT.interrupted."""
+    from femdem.case.load import load_case
+    from femdem.solver.run import RunInterrupted, run_case
+
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+
+    def finish(folder):
+        raise KeyboardInterrupt
+
+    with pytest.raises(RunInterrupted) as info:
+        run_case(load_case(case), tmp_path / "out", log=lambda *a: None, finish=finish)
+    kept = tmp_path / "out.interrupted"
+    assert "while writing the last outputs" in str(info.value) and not (tmp_path / "out").exists()
+    assert int(read_checkpoint(kept / "checkpoint.npz")["step"]) == json.loads(
+        (kept / "summary.json").read_text())["steps"]

@@ -179,3 +179,30 @@ def test_study_prints_its_headline_figures(tmp_path, capsys):
     assert patch.HEADLINE == ("energy_drift",)
     assert line["energy_drift"] == summary["energy_drift"] and line["force_residual"] == summary["force_residual"]
     assert "variants" not in line
+
+
+def test_out_replaces_outputs_from_before_the_marker_and_keeps_setgid(tmp_path, capsys):
+    """A folder with a summary.json (or a run.log beside a case.toml) and no marker is an earlier output; an
+    output folder inside a setgid folder keeps the bit, as mkdir would."""
+    import os
+    import stat
+
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE)
+    old = tmp_path / "old"
+    old.mkdir()
+    (old / "summary.json").write_text("{}")
+    assert main(["run", str(case), "--out", str(old), "--quiet"]) == 0
+    assert (old / "summary.json").read_text() != "{}"
+    failed = tmp_path / "failed"
+    failed.mkdir()
+    (failed / "run.log").write_text("")
+    (failed / "case.toml").write_text("")
+    assert main(["run", str(case), "--out", str(failed), "--quiet"]) == 0
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    os.chmod(shared, 0o2775)
+    if not stat.S_IMODE(shared.stat().st_mode) & stat.S_ISGID:
+        return                                   # the file system ignores setgid here
+    assert main(["run", str(case), "--out", str(shared / "o"), "--quiet"]) == 0
+    assert (shared / "o").stat().st_mode & stat.S_ISGID

@@ -101,6 +101,10 @@ def test_coupling_interpolation_equals_scikit_fems_basis(meshes):
     grad = np.zeros_like(G)
     grad[np.arange(n)[:, None], mesh.elem_nodes[elem]] = dNdx
     assert np.abs(grad - G).max() < 1e-12 * np.abs(G).max()
+    # h = 1/2 [grad N]x from the peer's gradients: (h u)_j = 1/2 sum_i grad N_i(X_j) x u_i for any u
+    u = rng.standard_normal((n_nodes, 3))
+    h_peer = 0.5 * np.cross(G, u[None, :, :]).sum(axis=1)
+    np.testing.assert_allclose((h @ u.ravel()).reshape(-1, 3), h_peer, rtol=0, atol=1e-12 * np.abs(h_peer).max())
     w = np.array([1e-3, -2e-3, 5e-4])                                    # rigid rotation: h u = w everywhere
     u = np.cross(w, mesh.node_x).ravel()
     np.testing.assert_allclose((h @ u).reshape(-1, 3), np.broadcast_to(w, (n, 3)), rtol=0, atol=1e-15)

@@ -13,6 +13,7 @@ import contextlib
 import json
 import os
 import shutil
+import stat
 import tempfile
 from pathlib import Path
 from typing import Iterator
@@ -26,8 +27,16 @@ MARKER = ".femdem-output"
 
 
 def is_output_dir(path: Path) -> bool:
-    """Whether `path` is a folder femdem wrote (its marker, or a summary.json from before the marker)."""
-    return path.is_dir() and ((path / MARKER).is_file() or (path / "summary.json").is_file())
+    """Whether `path` is a folder femdem wrote: its marker, or from before the marker a summary.json (a
+    finished run or study) or a run.log beside a case.toml (a run's OUT.failed / OUT.interrupted)."""
+    return path.is_dir() and ((path / MARKER).is_file() or (path / "summary.json").is_file()
+                              or ((path / "run.log").is_file() and (path / "case.toml").is_file()))
+
+
+def holds_cwd(path: Path) -> bool:
+    """Whether the working directory is `path` or inside it."""
+    cwd, path = Path.cwd().resolve(), path.resolve()
+    return path == cwd or path in cwd.parents
 
 
 def check_output_target(target: str | os.PathLike) -> Path:
@@ -35,12 +44,11 @@ def check_output_target(target: str | os.PathLike) -> Path:
     given, target = target, Path(target).resolve()
     if target.exists() and not target.is_dir():
         raise InputError(f"--out {given}: is a file; femdem writes a folder of results there (give another --out)")
-    cwd = Path.cwd().resolve()
-    if target == cwd or target in cwd.parents:
+    if holds_cwd(target):
         raise InputError(f"--out {given}: holds the current folder, and an output folder is replaced as a whole "
                          "(give a new folder, or an earlier output's)")
     if target.is_dir() and not is_output_dir(target) and any(target.iterdir()):
-        raise InputError(f"--out {given}: is a folder that femdem did not write (no summary.json or {MARKER}); "
+        raise InputError(f"--out {given}: is a folder that femdem did not write (no {MARKER} or summary.json); "
                          "an output folder is replaced as a whole (give a new folder, or an earlier output's)")
     return target
 
@@ -67,7 +75,7 @@ def new_tmp_dir(target: Path) -> Path:
     tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
     umask = os.umask(0o022)
     os.umask(umask)
-    tmp.chmod(0o777 & ~umask)
+    tmp.chmod((0o777 & ~umask) | (tmp.stat().st_mode & stat.S_ISGID))     # keep a shared folder's setgid
     (tmp / MARKER).write_text("written by femdem; a later run with the same --out replaces this folder\n")
     return tmp
 

@@ -30,7 +30,8 @@ from femdem.case.resolved import resolved_dict, to_toml
 from femdem.errors import InputError, SimulationError
 from femdem.io.checkpoint import read_checkpoint, write_checkpoint
 from femdem.io.history import HistoryWriter
-from femdem.io.output import check_output_target, is_output_dir, new_tmp_dir, write_summary
+from femdem.io.output import (check_output_target, holds_cwd, is_output_dir, make_parents, new_tmp_dir,
+                              remove_empty, write_summary)
 
 CHECKPOINT = "checkpoint.npz"
 
@@ -46,10 +47,18 @@ class RunInterrupted(Exception):
 @dataclass
 class Schedule:
     n_steps: int
-    frame_steps: frozenset    # steps after which a frame is written (besides the one at t = 0)
-    frame_interval: float     # [s]
+    frame_steps: frozenset | None   # steps after which a frame is written (besides t = 0); None: every step
+    frame_interval: float           # [s]
     history_every: int
     checkpoint_every: int
+
+    def is_frame(self, step: int) -> bool:
+        return self.frame_steps is None or step in self.frame_steps
+
+    @property
+    def n_frames(self) -> int:
+        """Frames after the one at t = 0."""
+        return self.n_steps if self.frame_steps is None else len(self.frame_steps)
 
 
 def _first_step_at(t: float, dt: float) -> int:
@@ -66,8 +75,11 @@ def schedule(loaded: LoadedCase, dt: float) -> Schedule:
     run, out = loaded.case.run, loaded.case.output
     n = max(1, _first_step_at(run.duration, dt))
     interval = out.interval if out.interval is not None else run.duration / out.frames
-    n_frames = math.floor(run.duration / interval * (1.0 + 1e-12))
-    frames = frozenset(min(n, max(1, _first_step_at(k * interval, dt))) for k in range(1, n_frames + 1)) | {n}
+    if interval <= dt:                       # a frame every step (also for a huge `frames`): no list of them
+        frames = None
+    else:
+        n_frames = math.floor(run.duration / interval * (1.0 + 1e-12))     # < n + 1
+        frames = frozenset(min(n, max(1, _first_step_at(k * interval, dt))) for k in range(1, n_frames + 1)) | {n}
     hist = out.history_interval if out.history_interval is not None else interval / 10.0
     return Schedule(n, frames, interval, max(1, round(hist / dt)), run.checkpoint_every)
 
@@ -162,7 +174,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                                + (f", --set {' '.join(f'{k}={v}' for k, v in loaded.overrides.items())}"
                                   if loaded.overrides else "") + "); SI units")
 
-    out.parent.mkdir(parents=True, exist_ok=True)
+    made = make_parents(out)
     tmp = new_tmp_dir(out)
     logf = None
     history = None
@@ -180,7 +192,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             log(p.describe())
         line = (f"dt = {dt:.4g} s ({dt / built.dt_critical:.3g} x the stable limit {built.dt_critical:.4g} s); "
                 f"{sched.n_steps} steps to t = {loaded.case.run.duration:g} s; a frame every "
-                f"{sched.frame_interval:.4g} s ({len(sched.frame_steps)} after t = 0), history every "
+                f"{sched.frame_interval:.4g} s ({sched.n_frames} after t = 0), history every "
                 f"{sched.history_every}, checkpoint every {sched.checkpoint_every or 'end'} steps")
         logf(line)
         log(line)
@@ -218,6 +230,8 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         if ckpt is None:
             _initial_record(parts, history)
             checkpoint(0)
+        else:                    # the state it starts from, so that a failure before the next checkpoint, whose
+            checkpoint(step0)    # partial folder may replace the one restarted from, never loses it
         if ckpt is None or not carried:
             for p in parts:
                 p.write_frame(tmp)
@@ -241,7 +255,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                     raise SimulationError(f"step {step}: {exc}") from None
                 if rec:
                     record(step, scheduled)
-                if step in sched.frame_steps:
+                if sched.is_frame(step):
                     for p in parts:
                         p.write_frame(tmp)
                 if sched.checkpoint_every and step % sched.checkpoint_every == 0 and step < sched.n_steps:
@@ -257,30 +271,42 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                     raise RunInterrupted(f"interrupted at step {step} (t = {parts[0].time:.6g} s)", tmp, path)
             bar.advance(pending, sim=f"t = {parts[0].time:.4g} s")
         wall = _time.perf_counter() - t_wall
-        checkpoint(sched.n_steps)
-        summary = {
-            "status": "complete", "case": source or str(loaded.path.resolve()), "time": parts[0].time,
-            "steps": sched.n_steps,
-            "dt": dt, "dt_critical": built.dt_critical, "wall_seconds": wall,
-            "steps_per_second": (sched.n_steps - step0) / wall if wall > 0 else None,
-            "restart_from": str(Path(restart).resolve()) if restart else None, "restart_step": step0,
-            "frames": {k: v for p in parts for k, v in p.frame_counts().items()},
-        }
-        for p in parts:
-            summary[p.name] = p.summary()
-        if warned:
-            summary["warnings"] = warned
-            for w in warned:
-                log(w)
-        write_summary(tmp, summary)
-        logf(f"done: {sched.n_steps - step0} steps in {wall:.2f} s")
-        history.close()
-        history = None
-        from femdem.io.history import plot_history
+        if old_handler is not None:          # from here on Ctrl-C interrupts the writing of the last outputs
+            signal.signal(signal.SIGINT, old_handler)
+            old_handler = None
+        try:
+            checkpoint(sched.n_steps)
+            summary = {
+                "status": "complete", "case": source or str(loaded.path.resolve()), "time": parts[0].time,
+                "steps": sched.n_steps, "dt": dt, "dt_critical": built.dt_critical, "wall_seconds": wall,
+                "steps_per_second": (sched.n_steps - step0) / wall if wall > 0 else None,
+                "restart_from": str(Path(restart).resolve()) if restart else None, "restart_step": step0,
+                "frames": {k: v for p in parts for k, v in p.frame_counts().items()},
+            }
+            for p in parts:
+                summary[p.name] = p.summary()
+            if warned:
+                summary["warnings"] = warned
+                for w in warned:
+                    log(w)
+            write_summary(tmp, summary)
+            logf(f"done: {sched.n_steps - step0} steps in {wall:.2f} s")
+            history.close()
+            from femdem.io.history import plot_history
 
-        plot_history(tmp / "history.csv", tmp / "history.png")
-        if finish is not None:
-            finish(tmp)
+            plot_history(tmp / "history.csv", tmp / "history.png")
+            if finish is not None:
+                try:
+                    finish(tmp)
+                except Exception as exc:     # a failed plot does not cost the run
+                    msg = f"warning: the last outputs were not all written ({exc.__class__.__name__}: {exc})"
+                    logf(msg)
+                    log(msg)
+        except KeyboardInterrupt:
+            logf("interrupted (Ctrl-C) while writing the last outputs")
+            raise RunInterrupted(f"interrupted after the last step (t = {parts[0].time:.6g} s), while writing the "
+                                 "last outputs", tmp, tmp / CHECKPOINT) from None
+        history = None
         logf.close()
         logf = None
         _replace(tmp, out)
@@ -300,6 +326,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
     except BaseException:
         _close(history, logf)
         shutil.rmtree(tmp, ignore_errors=True)
+        remove_empty(made)
         raise
     finally:
         if old_handler is not None:
@@ -350,9 +377,10 @@ def _ckpt_step(folder: Path):
 
 def _keep(tmp: Path, out: Path, what: str) -> Path:
     """Rename the partial folder to OUT.failed / OUT.interrupted, replacing an earlier one that femdem wrote
-    (another file or folder of that name is kept: the first free OUT.what-2, -3 ... is used instead)."""
+    (anything else of that name, a link, or a folder holding the working directory is kept: the first free
+    OUT.what-2, -3 ... is used instead)."""
     dest, k = out.with_name(f"{out.name}.{what}"), 1
-    while dest.exists() and not is_output_dir(dest):
+    while dest.is_symlink() or (dest.exists() and (not is_output_dir(dest) or holds_cwd(dest))):
         k += 1
         dest = out.with_name(f"{out.name}.{what}-{k}")
     if dest.exists():
