@@ -6,7 +6,7 @@
 The state of ``femdem bench dem`` and `yade_side_by_side.py` (the same packing, links between every pair within
 gamma (R_a + R_b), E = 30 GPa on pi min(R)^2, K_s/K_n = 0.2, no moment transfer, the same random velocities
 and spins, the same time step, no damping): femdem's `DEMSolver` and YADE's CpmMat model
-(`yade_cpm_state.py`, one thread) each run ``--steps`` steps; printed: the link stiffnesses side by side and the
+(`yade_cpm_bench.py` in its state mode, one thread) each run ``--steps`` steps; printed: the link stiffnesses side by side and the
 relative L2 differences of velocities, spins and displacements, and the kinetic energies. ``--avoid-ratcheting``
 keeps YADE's default ScGeom.avoidGranularRatcheting (relative velocity at the contact from the radii instead of
 the distances to the contact point). Where the two codes' contact points coincide — equal radii, and YADE's
@@ -53,9 +53,10 @@ def main(argv=None) -> int:
         cfg = {"pack": str(Path(args.pack).resolve()), "velocity": str(Path(tmp) / "vel.npy"), "gamma": args.gamma,
                "dt": solver.dt, "steps": args.steps, "young": CONCRETE["young_de"],
                "stiffness_ratio": CONCRETE["stiffness_ratio"], "tensile_strength": CONCRETE["tensile_strength"],
-               "density": DENSITY, "avoid_ratcheting": args.avoid_ratcheting, "out": str(Path(tmp) / "y.npz")}
+               "density": DENSITY, "avoid_ratcheting": args.avoid_ratcheting, "out": str(Path(tmp) / "y.npz"),
+               "repeats": 1}
         (Path(tmp) / "cfg.json").write_text(json.dumps(cfg))
-        proc = subprocess.run([args.yade, "-j", "1", "-n", "-x", str(HERE / "yade_cpm_state.py"),
+        proc = subprocess.run([args.yade, "-j", "1", "-n", "-x", str(HERE / "yade_cpm_bench.py"),
                                str(Path(tmp) / "cfg.json")], capture_output=True, text=True)
         if "YADE_STATE " not in proc.stdout:
             raise SystemExit(f"yade failed (status {proc.returncode}):\n{proc.stdout[-2000:]}\n{proc.stderr[-2000:]}")

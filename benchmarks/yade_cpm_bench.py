@@ -9,6 +9,10 @@ Setup: one CpmMat, spheres from ``ymport.text``; the collider's AABB enlargement
 interactionDetectionFactor are gamma for the first step (every pair within gamma (R_a + R_b) becomes a cohesive
 CPM link) and then reset to 1, as in YADE's uniaxial concrete example; NewtonIntegrator without damping; the
 same time step as femdem. The step loop (``O.run(steps, True)``) is timed in-process, best of ``repeats``.
+
+With ``out`` in ARGS.json (`yade_compare_state.py`) it runs ``steps`` steps once instead, untimed, and writes
+``out`` (.npz): the sphere positions, velocities and spins, masses and inertias, and per link the two sphere ids,
+kn and ks; ``avoid_ratcheting`` sets ScGeom's avoidGranularRatcheting (YADE's default True).
 """
 
 import json
@@ -27,7 +31,8 @@ O.bodies.append(ymport.text(cfg["pack"], material=mat))
 O.engines = [
     ForceResetter(),
     InsertionSortCollider([Bo1_Sphere_Aabb(aabbEnlargeFactor=gamma, label="bo1")]),
-    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=gamma, label="ig2")],
+    InteractionLoop([Ig2_Sphere_Sphere_ScGeom(interactionDetectionFactor=gamma, label="ig2",
+                                              avoidGranularRatcheting=cfg.get("avoid_ratcheting", True))],
                     [Ip2_CpmMat_CpmMat_CpmPhys()],
                     [Law2_ScGeom_CpmPhys_Cpm()]),
     NewtonIntegrator(damping=0.0),
@@ -42,6 +47,19 @@ vel = np.load(cfg["velocity"])
 for b in O.bodies:
     b.state.vel = Vector3(*vel[b.id, :3])
     b.state.angVel = Vector3(*vel[b.id, 3:])
+if "out" in cfg:                             # state mode: the trajectory, for yade_compare_state.py
+    links = [(i.id1, i.id2, i.phys.kn, i.phys.ks) for i in O.interactions if i.isReal]
+    O.run(cfg["steps"], True)
+    bodies = list(O.bodies)
+    np.savez(cfg["out"], pos=np.array([tuple(b.state.pos) for b in bodies]),
+             vel=np.array([tuple(b.state.vel) for b in bodies]), angvel=np.array([tuple(b.state.angVel) for b in bodies]),
+             mass=np.array([b.state.mass for b in bodies]), inertia=np.array([b.state.inertia[0] for b in bodies]),
+             link_ids=np.array([(a, b) for a, b, _, _ in links], dtype=np.int64),
+             link_k=np.array([(kn, ks) for _, _, kn, ks in links]),
+             damaged=np.array(sum(1 for i in O.interactions if i.isReal and i.phys.omega > 0.0)),
+             iterations=np.array(O.iter))
+    print("YADE_STATE " + json.dumps({"version": version, "steps": cfg["steps"], "links": len(links)}), flush=True)
+    sys.exit(0)
 O.run(1, True)                               # first step after the reset, outside the timing
 links = O.interactions.countReal()
 batches = []

@@ -5,6 +5,7 @@ import sys
 
 import pytest
 
+from case_texts import FE_CASE
 from femdem.cli import main
 
 
@@ -99,20 +100,6 @@ def test_params_file_errors(tmp_path, capsys):
     rc = main(["study", "uniaxial", "--quick", "--quiet", "--params", str(bad), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err
     assert rc == 2 and "malformed TOML" in err and len(err.strip().splitlines()) == 1
-
-
-FE_CASE = """
-[fem]
-box = { lo = [0.0, 0.0, 0.0], hi = [0.2, 0.02, 0.02], elem_size = 0.01 }
-
-[[supports]]
-name = "end"
-region = { shape = "plane", axis = "x", value = 0.0 }
-velocity = { x = 1.0 }
-
-[run]
-duration = 2e-5
-"""
 
 
 def _one_line_error(capsys, rc):
