@@ -80,3 +80,41 @@ def test_zero_layers_ties_the_spheres_touching_the_interface():
     assert len(br.coupled) > 0 and (d > -1e-3).all()
     np.testing.assert_allclose(core.signed_distance(br.coupled_points), 0.0, atol=1e-12)
     assert (br.node_alpha == 1.0).all() and (br.particle_weight == 1.0).all()
+
+
+@pytest.mark.parametrize("shape", ["cylinder", "distorted box"])
+def test_a_core_whose_boundary_cuts_elements(shape):
+    """A core that does not follow element faces (a cylinder in a box mesh; a box core in a distorted mesh):
+    the removed elements (centroid inside) reach outside the core; the spheres there are DE-only (alpha 0, not
+    tied), every other sphere outside the core is tied, alpha is the floor on the hole's boundary and alpha(x)
+    is continuous across it."""
+    from femdem.dem.regions import Cylinder
+
+    mesh = fem.box_mesh([0, 0, 0], [24e-3] * 3, counts=(6, 6, 6))
+    if shape == "cylinder":
+        core = Cylinder(centre=(12e-3, 12e-3, 12e-3), axis="z", radius=5e-3, length=24e-3)
+    else:
+        x = mesh.node_x.copy()
+        interior = ((x > 1e-9) & (x < 24e-3 - 1e-9)).all(axis=1)
+        x[interior] += np.random.default_rng(3).uniform(-0.6e-3, 0.6e-3, (int(interior.sum()), 3))
+        mesh = fem.Mesh(x, mesh.elem_nodes, mesh.elem_type, "distorted")
+        core = Box((8e-3,) * 3, (16e-3,) * 3)
+    x = np.random.default_rng(0).uniform(1e-3, 23e-3, (3000, 3))
+    br = bridging_domain(core, mesh, x, np.full(len(x), 0.5e-3), 1)
+    d = core.signed_distance(br.particle_x)
+    hole_elem, _ = fem.locate_points(br.hole, br.particle_x, tol=1e-6)
+    kept_elem, _ = fem.locate_points(br.fe_mesh, br.particle_x, tol=1e-6)
+    in_hole_only = (hole_elem >= 0) & (kept_elem < 0)
+    outside_core_in_hole = (d > 1e-12) & in_hole_only
+    assert outside_core_in_hole.any()                    # the case this test is about
+    coupled = np.zeros(len(d), bool)
+    coupled[br.coupled] = True
+    assert np.all(coupled[(d > 1e-12) & ~in_hole_only]) and not coupled[in_hole_only].any()
+    assert np.all(br.particle_alpha[in_hole_only] == 0.0) and np.all(br.particle_weight[in_hole_only] == 1.0)
+    assert br.fe_mesh.n_elems + br.hole.n_elems == mesh.n_elems
+    border = np.isin(br.fe_mesh.node_x.view([("", float)] * 3), br.hole.node_x.view([("", float)] * 3)).ravel()
+    assert border.any() and np.all(br.node_alpha[border] == br.floor)
+    # alpha(x) across the hole's boundary: from the kept side it tends to the floor, inside the hole it is 0
+    pts = br.fe_mesh.node_x[border] + 1e-9
+    assert np.all(br.alpha_at(pts) <= br.floor + 1e-5)
+    assert np.all(br.alpha_at(br.particle_x[outside_core_in_hole]) == 0.0)

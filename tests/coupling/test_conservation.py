@@ -55,3 +55,37 @@ def test_relaxed_multipliers_dissipate_and_the_books_balance(compatible, block, 
     assert lost > 0.01 * e0["total"]
     # the work of the multipliers accounts for the loss to within 2 %
     assert abs((e1["multiplier_work"] - e0["multiplier_work"]) + lost) < 0.02 * lost
+
+
+def test_a_core_that_cuts_elements_conserves_momentum_and_energy(compatible):
+    """A cylindrical core in a box mesh (its boundary cuts elements: DE-only spheres in the removed elements'
+    part outside it, alpha = floor on the hole's boundary): exact multipliers keep momentum and energy."""
+    from femdem import fem
+    from femdem.coupling import bridging_domain, build_parts
+    from femdem.dem.packing import pack_region
+    from femdem.dem.regions import Box, Cylinder
+    from femdem.studies.patch import elastic_params
+
+    h = 4e-3
+    mesh = fem.box_mesh([0, 0, 0], [6 * h] * 3, counts=(6, 6, 6))
+    core = Cylinder(centre=(3 * h, 3 * h, 3 * h), axis="z", radius=1.1 * h, length=2 * h)
+    pk = pack_region(Box((h,) * 3, (5 * h,) * 3), 1e-3, 0.3, seed=1)
+    br = bridging_domain(core, mesh, pk.particle_x, pk.particle_radius, 1)
+    d = core.signed_distance(br.particle_x)
+    coupled = np.zeros(len(d), bool)
+    coupled[br.coupled] = True
+    assert ((d > 0) & ~coupled).any()                   # DE-only spheres outside the core, in the hole
+    fe, dem = build_parts(br, fem.LinearElastic(34e9, 0.2, 2400.0), elastic_params(), density=2400.0 / 0.6)
+    model = couple(fe, dem, br, multiplier="exact")
+    sol = CoupledSolver(model)
+    compatible(sol, model, seed=4)
+    p0 = sol.momentum()
+    energies = []
+    for k in range(600):
+        sol.step(record=k % 20 == 0)
+        if k % 20 == 0:
+            energies.append(sol.energy()["total"])
+    scale = np.sum(fe.node_mass) + np.sum(dem.particle_mass)
+    np.testing.assert_allclose(sol.momentum(), p0, rtol=0, atol=1e-12 * scale)
+    e = np.array(energies)
+    assert np.abs(e - e[0]).max() < 1e-4 * e[0]

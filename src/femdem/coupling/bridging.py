@@ -7,7 +7,10 @@ it, a packing and the overlap width in FE element layers n. With
     h    = median extent, along the region's outward normal, of the kept elements with a face on the interface
     w    = n h                                   (overlap width)
 
-- the FE part keeps the elements whose centroid lies outside the DE region (d > 0): the overlap and beyond;
+- the FE part keeps the elements whose centroid lies outside the DE region (d > 0): the overlap and beyond.
+  Where the region's boundary cuts elements (a mesh that does not follow it), the removed elements, the *hole*,
+  reach outside the region: spheres there are DE-only like those of the region (alpha = 0, not tied), and the
+  kept nodes on the hole's boundary take alpha = floor, so that alpha stays continuous;
 - the overlap Omega_b is 0 < d < w; alpha_i = clip(d(x_i)/w, floor, 1) at the FE nodes, and everywhere else
   alpha(x) = sum_i N_i(x) alpha_i (shape-function interpolation, so alpha is continuous); alpha = 0 in the DE
   core (outside the kept mesh);
@@ -16,7 +19,8 @@ it, a packing and the overlap width in FE element layers n. With
 - DE weights: particle mass and inertia by max(1 - alpha(X_j), floor), links by max(1 - alpha(mid-point),
   floor), capped by the weights of their two spheres (`Bridging.link_weight` says why);
 - coupled spheres: every sphere whose centre lies in a kept element (found by `locate_points`, which takes
-  points on faces and edges and inverts distorted elements by Newton iteration).
+  points on faces and edges and inverts distorted elements by Newton iteration); a sphere of the overlap in
+  no element at all, kept or removed, is an error (the mesh has a hole there, or ends).
 
 n = 0 (no overlap): alpha = 1 on the FE side, weight 1 on the DE side, and every sphere that touches the
 interface (d(X_j) > -R_j) is tied at its projection X_j - d(X_j) n(X_j) on the interface, i.e. to the FE face.
@@ -61,6 +65,7 @@ class Bridging:
     de_layers : number of DE layers across the overlap, w (N_b / V_b)^(1/3) with N_b coupled spheres in the
         overlap volume V_b (1 when n = 0)
     floor : weight floor
+    hole : Mesh or None, the removed elements (the DE region's share of the input mesh)
     """
 
     de_region: object
@@ -81,13 +86,15 @@ class Bridging:
     width: float
     de_layers: float
     floor: float
+    hole: Mesh | None = None
 
     @property
     def n_coupled(self) -> int:
         return len(self.coupled)
 
     def alpha_at(self, points: np.ndarray) -> np.ndarray:
-        """alpha(x) = sum_i N_i(x) alpha_i in the kept mesh, 0 elsewhere on the DE side, 1 beyond the mesh."""
+        """alpha(x) = sum_i N_i(x) alpha_i in the kept mesh, 0 elsewhere on the DE side (the region and the hole),
+        1 beyond the mesh."""
         points = np.ascontiguousarray(points, dtype=np.float64).reshape(-1, 3)
         side = np.where(self.de_region.signed_distance(points) <= 0.0, 0.0, 1.0) if len(points) else np.zeros(0)
         if self.n_layers == 0:
@@ -95,6 +102,9 @@ class Bridging:
         elem, xi = locate_points(self.fe_mesh, points, tol=LOCATE_TOL)
         inside = elem >= 0
         out = side
+        if self.hole is not None and ((side > 0) & ~inside).any():
+            rest = np.flatnonzero((side > 0) & ~inside)
+            out[rest[locate_points(self.hole, points[rest], tol=LOCATE_TOL)[0] >= 0]] = 0.0
         if inside.any():
             N, _ = shape_at(self.fe_mesh, elem[inside], xi[inside])
             out[inside] = np.einsum("pa,pa->p", N, self.node_alpha[self.fe_mesh.elem_nodes[elem[inside]]])
@@ -151,10 +161,13 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
                          f"{np.round(rhi, 9).tolist()}) lies outside the FE mesh (bounds {np.round(lo, 9).tolist()} "
                          f".. {np.round(hi, 9).tolist()})")
     fe_mesh, node_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) < 0.0)
+    hole, hole_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) >= 0.0)   # the removed elements
     node_d = de_region.signed_distance(fe_mesh.node_x)
+    border = np.zeros(fe_mesh.n_nodes, bool)           # kept nodes on the hole's boundary
+    border[node_map[(hole_map >= 0) & (node_map >= 0)]] = True
     # element size across the interface: extent along the outward normal of the first element layer
     xe = fe_mesh.node_x[fe_mesh.elem_nodes]
-    on_face = (node_d[fe_mesh.elem_nodes] <= eps).sum(axis=1)
+    on_face = ((node_d <= eps) | border)[fe_mesh.elem_nodes].sum(axis=1)
     n_face = fe_mesh.elem_type.module.FACES.shape[1]
     first = np.flatnonzero(on_face >= n_face)          # elements with a whole face on the interface
     if len(first) == 0:                                # an interface that cuts through elements
@@ -183,12 +196,15 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
         de_layers = 1.0
     else:
         node_alpha = np.clip(node_d / width, floor, 1.0)
+        node_alpha[border] = floor                      # (d = 0 there when the mesh follows the region)
         cd = de_region.signed_distance(fe_mesh.elem_centroids())
         overlap_elems = np.flatnonzero(cd < width)
         require(len(overlap_elems) > 0, f"coupling.layers = {n_layers}: the overlap (width {width:.4g} m) "
                                         "contains no FE element")
         elem, xi = locate_points(fe_mesh, x, tol=LOCATE_TOL)
         lost = np.flatnonzero((elem < 0) & (pd > eps))
+        if len(lost):                                   # outside the region but in the hole: DE-only
+            lost = lost[locate_points(hole, x[lost], tol=LOCATE_TOL)[0] < 0]
         if len(lost):
             j = int(lost[0])
             raise InputError(f"coupling: sphere {int(keep[j])} at ({', '.join(f'{c:.6g}' for c in x[j])}) lies in "
@@ -207,4 +223,4 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
         particle_alpha=particle_alpha, particle_weight=np.maximum(1.0 - particle_alpha, floor),
         coupled=coupled.astype(np.int64), coupled_elem=np.ascontiguousarray(c_elem, dtype=np.int64),
         coupled_xi=np.ascontiguousarray(c_xi), coupled_points=np.ascontiguousarray(c_pts), n_layers=n_layers,
-        elem_size=h, width=width, de_layers=float(de_layers), floor=float(floor))
+        elem_size=h, width=width, de_layers=float(de_layers), floor=float(floor), hole=hole)
