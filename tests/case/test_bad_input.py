@@ -105,3 +105,15 @@ def test_debug_shows_the_traceback(tmp_path, write_case):
     with pytest.raises(InputError):
         main(["run", str(write_case(DEM_CASE.replace("gamma = 1.05", "gamma = 0.8"))), "--debug", "--quiet",
               "--out", str(tmp_path / "o")])
+
+
+@pytest.mark.parametrize("value, message", [
+    ('"."', 'fem.mesh = ".": must name a mesh file, not a folder ('),
+    ('""', 'fem.mesh = "": must name a mesh file, not a folder ('),
+    ('"nope.msh"', 'case.toml: fem.mesh = "nope.msh": mesh file not found ('),
+])
+def test_bad_mesh_path(tmp_path, capsys, write_case, value, message):
+    box = "box = { lo = [0.0, 0.0, 0.0], hi = [0.2, 0.02, 0.02], elem_size = 0.01 }"
+    assert box in FE_CASE
+    err = run_bad(tmp_path, capsys, write_case(FE_CASE.replace(box, f"mesh = {value}")))
+    assert message in err, err

@@ -336,3 +336,19 @@ def test_ctrl_c_while_the_last_outputs_are_written_keeps_the_run(tmp_path):
     assert "while writing the last outputs" in str(info.value) and not (tmp_path / "out").exists()
     assert int(read_checkpoint(kept / "checkpoint.npz")["step"]) == json.loads(
         (kept / "summary.json").read_text())["steps"]
+
+
+def test_the_resolved_case_of_a_mesh_file_run_reruns(tmp_path):
+    """case.toml of a run on a mesh file holds the absolute mesh path and no `element` (a box's key): it reruns
+    to the same history."""
+    from femdem import fem
+
+    fem.write_mesh(tmp_path / "bar.vtu", fem.box_mesh([0.0, 0.0, 0.0], [0.2, 0.02, 0.02], 0.01))
+    box = "box = { lo = [0.0, 0.0, 0.0], hi = [0.2, 0.02, 0.02], elem_size = 0.01 }"
+    case = tmp_path / "case.toml"
+    case.write_text(FE_CASE.replace(box, 'mesh = "bar.vtu"'))
+    assert main(["run", str(case), "--out", str(tmp_path / "a"), "--quiet"]) == 0
+    resolved = (tmp_path / "a" / "case.toml").read_text()
+    assert str(tmp_path / "bar.vtu") in resolved and "element" not in resolved.split("[fem]")[1].split("[")[0]
+    assert main(["run", str(tmp_path / "a" / "case.toml"), "--out", str(tmp_path / "b"), "--quiet"]) == 0
+    assert (tmp_path / "a" / "history.csv").read_text() == (tmp_path / "b" / "history.csv").read_text()

@@ -118,3 +118,11 @@ def test_a_core_whose_boundary_cuts_elements(shape):
     pts = br.fe_mesh.node_x[border] + 1e-9
     assert np.all(br.alpha_at(pts) <= br.floor + 1e-5)
     assert np.all(br.alpha_at(br.particle_x[outside_core_in_hole]) == 0.0)
+
+
+def test_a_mesh_in_millimetres_is_named():
+    """A mesh 1000 x too large beside a core in metres: the region holds no element, and the message asks."""
+    mesh, core, x, r = _setup()
+    mm = fem.Mesh(mesh.node_x * 1000.0, mesh.elem_nodes, mesh.elem_type, "mm")
+    with pytest.raises(InputError, match="holds no FE element centroid.*millimetres"):
+        bridging_domain(core, mm, x, r, 1)

@@ -119,11 +119,12 @@ def test_inverted_and_degenerate_elements_are_named(tmp_path):
     conn = mesh.elem_nodes.copy()
     conn[1] = conn[1][[4, 5, 6, 7, 0, 1, 2, 3]]                     # upside down: inverted
     path = _write_cells(tmp_path, "inv.msh", mesh.node_x, [("hexahedron", conn)])
-    with pytest.raises(InputError, match=r"^inv.msh: element 1 is inverted \(detJ = -0.125 at a quadrature point\)$"):
+    with pytest.raises(InputError, match=r"^inv.msh: element 1 \(counting the volume cells from 0; centroid \(1.5, 0.5, 0.5\)\) is inverted "
+                       r"\(detJ = -0.125 at a quadrature point\)$"):
         read_mesh(path)
     x = mesh.node_x.copy()
     flat = Mesh(x * [1, 1, 0], mesh.elem_nodes, ElementType.HEX8, "flat.msh")     # zero thickness
-    with pytest.raises(InputError, match=r"^flat.msh: element 0 is degenerate"):
+    with pytest.raises(InputError, match=r"^flat.msh: element 0 \(counting the volume cells from 0; centroid \([-0-9.e, ]+\)\) is degenerate"):
         build_model(flat, CONCRETE)
     with pytest.raises(InputError, match=r"element 2 is degenerate \(a node appears twice\)"):
         conn2 = mesh.elem_nodes.copy()
@@ -132,5 +133,5 @@ def test_inverted_and_degenerate_elements_are_named(tmp_path):
     tets = box_mesh([0, 0, 0], [1, 1, 1], counts=(1, 1, 1), elem_type=ElementType.TET4)
     conn3 = tets.elem_nodes.copy()
     conn3[4, [1, 2]] = conn3[4, [2, 1]]
-    with pytest.raises(InputError, match=r"^tets: element 4 is inverted"):
+    with pytest.raises(InputError, match=r"^tets: element 4 \(counting the volume cells from 0; centroid \([-0-9.e, ]+\)\) is inverted"):
         build_model(Mesh(tets.node_x, conn3, ElementType.TET4, "tets"), CONCRETE)

@@ -272,7 +272,7 @@ def _fe_mesh(loaded: LoadedCase):
 
     spec = loaded.case.fem
     if spec.mesh is not None:
-        return fem.read_mesh(loaded.resolve_path(spec.mesh))
+        return fem.read_mesh(loaded.existing_file("fem.mesh", spec.mesh, "mesh file"))
     etype = fem.ElementType.HEX8 if spec.element == "hex8" else fem.ElementType.TET4
     return fem.box_mesh(spec.box.lo, spec.box.hi, spec.box.elem_size, elem_type=etype)
 

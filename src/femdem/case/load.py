@@ -41,6 +41,8 @@ class LoadedCase:
     def existing_file(self, key: str, value: str, what: str) -> Path:
         """`resolve_path(value)`, or InputError naming the case, the key and where it looked."""
         p = self.resolve_path(value)
+        if not str(value).strip() or p.is_dir():
+            raise InputError(f'{self.path}: {key} = "{value}": must name a {what}, not a folder ({p.resolve()})')
         if not p.is_file():
             raise InputError(f'{self.path}: {key} = "{value}": {what} not found ({p.resolve()})')
         return p

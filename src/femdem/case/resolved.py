@@ -22,6 +22,7 @@ def resolved_dict(loaded: LoadedCase, dem_values: dict | None = None) -> dict:
             dem["params"] = str(loaded.resolve_path(dem["params"]).resolve())
     if "fem" in data and "mesh" in data["fem"]:
         data["fem"]["mesh"] = str(loaded.resolve_path(data["fem"]["mesh"]).resolve())
+        data["fem"].pop("element", None)              # a mesh file sets its own element (a box's key only)
     return data
 
 

@@ -156,10 +156,17 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
     rlo, rhi = de_region.bounds
     scale = float(np.max(hi - lo))
     eps = 1e-9 * scale
-    if np.any(rlo < lo - eps) or np.any(rhi > hi + eps) or not (de_region.signed_distance(mesh.elem_centroids()) < 0).any():
+    if np.any(rlo < lo - eps) or np.any(rhi > hi + eps):
         raise InputError(f"coupling: the DE region (bounds {np.round(rlo, 9).tolist()} .. "
                          f"{np.round(rhi, 9).tolist()}) lies outside the FE mesh (bounds {np.round(lo, 9).tolist()} "
                          f".. {np.round(hi, 9).tolist()})")
+    if not (de_region.signed_distance(mesh.elem_centroids()) < 0).any():
+        size = float(np.median(np.ptp(mesh.node_x[mesh.elem_nodes], axis=1).max(axis=1)))
+        extent = float(np.max(rhi - rlo))
+        raise InputError(f"coupling: the DE region (bounds {np.round(rlo, 9).tolist()} .. {np.round(rhi, 9).tolist()}) "
+                         f"holds no FE element centroid: it must be at least about an element across (elements "
+                         f"~{size:.4g} m)" + (" - is the mesh in millimetres? femdem reads every length in metres"
+                                               if size > 50.0 * extent else ""))
     fe_mesh, node_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) < 0.0)
     hole, hole_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) >= 0.0)   # the removed elements
     node_d = de_region.signed_distance(fe_mesh.node_x)

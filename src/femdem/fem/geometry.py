@@ -112,7 +112,9 @@ def element_gradients(node_x, elem_nodes, elem_type: ElementType, source: str = 
         e = int(bad[0])
         name = int(elem_ids[e]) if elem_ids is not None else e
         kind = "inverted" if min_detj[e] < -DEGENERATE_RTOL * scale[e] else "degenerate"
-        raise InputError(f"{source}: element {name} is {kind} (detJ = {min_detj[e]:.3g} at a quadrature point)")
+        c = ", ".join(f"{v:.4g}" for v in node_x[elem_nodes[e]].mean(axis=0))
+        raise InputError(f"{source}: element {name} (counting the volume cells from 0; centroid ({c})) is {kind} "
+                         f"(detJ = {min_detj[e]:.3g} at a quadrature point)")
     return elem_grad, elem_wdetj
 
 

@@ -29,7 +29,9 @@ def read_mesh(path: str | os.PathLike) -> Mesh:
     import meshio
 
     path = Path(path)
-    name = path.name
+    name = path.name or str(path)
+    if path.is_dir():
+        raise InputError(f"{path}: is a folder, not a mesh file")
     if not path.is_file():
         raise InputError(f"{name}: no such mesh file ({path})")
     chatter = io.StringIO()
