@@ -25,3 +25,10 @@ def require_positive(name: str, value: float) -> float:
     value = float(value)
     require(value > 0.0 and value == value and value != float("inf"), f"{name} = {value:g}: must be > 0")
     return value
+
+
+def millimetre_hint(mesh_size: float, length: float, ratio: float) -> str:
+    """" (is the mesh in millimetres? ...)" when a mesh length is more than `ratio` times a length in metres
+    beside it (a packing's, an impactor's), else "": femdem reads every length in metres."""
+    return (" (is the mesh in millimetres? femdem reads every length in metres)"
+            if mesh_size > ratio * length else "")

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from femdem.errors import InputError, require
+from femdem.errors import InputError, millimetre_hint, require
 from femdem.fem.locate import locate_points, shape_at
 from femdem.fem.mesh import Mesh, remove_elements
 
@@ -165,8 +165,7 @@ def bridging_domain(de_region, mesh: Mesh, particle_x: np.ndarray, particle_radi
         extent = float(np.max(rhi - rlo))
         raise InputError(f"coupling: the DE region (bounds {np.round(rlo, 9).tolist()} .. {np.round(rhi, 9).tolist()}) "
                          f"holds no FE element centroid: it must be at least about an element across (elements "
-                         f"~{size:.4g} m)" + (" - is the mesh in millimetres? femdem reads every length in metres"
-                                               if size > 50.0 * extent else ""))
+                         f"~{size:.4g} m)" + millimetre_hint(size, extent, 50.0))
     fe_mesh, node_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) < 0.0)
     hole, hole_map = remove_elements(mesh, lambda p: de_region.signed_distance(p) >= 0.0)   # the removed elements
     node_d = de_region.signed_distance(fe_mesh.node_x)

@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from femdem.errors import InputError
+from femdem.errors import InputError, millimetre_hint
 
 
 class ImpactorDriver:
@@ -155,14 +155,9 @@ def default_core(impactor, mesh, factor: float, source: str):
         raise InputError(f"{source}: coupling.region: the default DE core (half-width {half:.4g} m = core_factor "
                          f"{factor:g} x (impactor radius {impactor.radius:g} + thickness {thick:.4g})) does not fit "
                          f"in the slab laterally (FE mesh {lo.round(6).tolist()} .. {hi.round(6).tolist()}); give "
-                         "a smaller coupling.core_factor or a coupling.region" + _unit_hint(impactor.radius, thick))
+                         "a smaller coupling.core_factor or a coupling.region"
+                         + millimetre_hint(thick, impactor.radius, 200.0))
     return Box(tuple(clo), tuple(chi))
-
-
-def _unit_hint(length: float, mesh_size: float) -> str:
-    """A hint when a mesh looks like millimetres beside lengths in metres (femdem works in SI units)."""
-    return (" (is the mesh in millimetres? femdem reads every length in metres)"
-            if mesh_size > 200.0 * length else "")
 
 
 def impact_surface_stiffness(concrete_young: float, elem_size: float) -> float:
