@@ -200,9 +200,29 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
         x = checkpoint["dem/model/particle_x0"]
         r = checkpoint["dem/model/particle_radius"]
         volume = float(checkpoint["dem/model/volume"])
+    bars = None
+    if case.reinforcement is not None:
+        bounds = _body_bounds(loaded, checkpoint, x=x, r=r)
+        bars = _bars(loaded, *bounds)
+        if checkpoint is None:      # the spheres inside the bars go; those left keep the density of the packing
+            full = float(np.sum(r**3))
+            x, r = _without_spheres_in_bars(bars, x, r)
+            volume *= float(np.sum(r**3)) / full
     model = build_model(x, r, params, density=de_density(density, r, volume))
     solver = DEMSolver(model, dt_safety=case.run.dt_safety, damping=dem.damping, contacts=dem.contacts,
                        contact_skin=dem.contact_skin)
+    rebar = None
+    if bars is not None:
+        from femdem.reinforcement import SphereHost
+
+        host = SphereHost(model.particle_x0, model.particle_radius, model.particle_mass,
+                          np.ones(model.n_particles, bool), params.young_de, params.tensile_strength,
+                          params.softening, params.gamma,
+                          params.contact_friction_angle)
+        rebar = _make_rebar(loaded, bars, bounds, params, spheres=host)
+        solver.dt_critical = _de_step_with_rebar(model, rebar.rebar.stiffness_rows(model.particle_mass, None))
+        if checkpoint is None:
+            rebar.rebar.node_v[:] = np.array(dem.initial_velocity)
     drv = _impactor(loaded, params)
     if drv is not None:
         solver.dt_critical = min(solver.dt_critical, drv.imp.stable_step(model.particle_radius, model.particle_mass))
@@ -218,6 +238,7 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
     part = DEMPart(solver, supports, volume=volume, energy_growth=case.run.energy_growth,
                    particles=case.output.particles, links=case.output.links)
     part.impactor = drv
+    part.rebar = rebar
     if drv is not None:
         part.watch.floor = drv.imp.kinetic_energy()
     part.monitors = _monitors(loaded, particle_x0=model.particle_x0, particle_radius=model.particle_radius)
@@ -241,20 +262,32 @@ def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
     held = _held_sets(loaded, "fem", mesh.node_x, "node")
     fixed, velocities, pressures = _fe_conditions(loaded, mesh, held)
     damping = fem.Damping(mass=spec.damping_mass, stiffness=spec.damping_stiffness)
+    rebar = None
+    if case.reinforcement is not None:
+        bounds = _body_bounds(loaded, checkpoint, mesh=mesh)
+        rebar = _make_rebar(loaded, _bars(loaded, *bounds), bounds, mesh=mesh)
     try:
         model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
                                 damping=damping)
+        mass = model.node_mass if rebar is None else model.node_mass + rebar.rebar.fe_mass(mesh.n_nodes)
         g = np.asarray(case.run.gravity, float)
         if np.any(g):       # the weight M g needs the lumped masses: build again with it
             model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
                                     damping=damping, forces=[fem.NodalForce(np.arange(mesh.n_nodes),
-                                                                            model.node_mass[:, None] * g)])
+                                                                            mass[:, None] * g)])
     except InputError as exc:
         raise InputError(f"{loaded.path}: supports: {exc}") from None
+    if rebar is not None:           # the embedded bars' mass on the nodes of their elements
+        from dataclasses import replace
+
+        model = replace(model, node_mass=mass)
     state = fem.FEState.zeros(model)
     dt_crit = fem.critical_time_step(model)
+    if rebar is not None:
+        dt_crit = _fe_step_with_rebar(dt_crit, rebar.rebar.stiffness_rows(None, model.node_mass))
     dt = _check_dt(loaded, dt_crit)
     part = FEPart(model, state, held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
+    part.rebar = rebar
     part.monitors = _monitors(loaded, fe_mesh=mesh)
     if checkpoint is None:
         state.node_v[:] = np.array(spec.initial_velocity)
@@ -321,8 +354,13 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
     mesh = _fe_mesh(loaded)
     drv = _impactor(loaded, params)
     region = region_object(cs.region) if cs.region is not None else default_core(drv.imp, mesh, cs.core_factor, src)
+    x_de, r_de, bars = x, r, None
+    if case.reinforcement is not None:     # the spheres inside the bars go (the density is the full packing's)
+        bounds = _body_bounds(loaded, checkpoint, mesh=mesh)
+        bars = _bars(loaded, *bounds)
+        x_de, r_de = _without_spheres_in_bars(bars, x, r)
     try:
-        br = bridging_domain(region, mesh, x, r, cs.layers, floor=cs.floor)
+        br = bridging_domain(region, mesh, x_de, r_de, cs.layers, floor=cs.floor)
     except InputError as exc:
         raise InputError(f"{src}: {exc}") from None
     n_sup = range(len(case.supports))
@@ -341,11 +379,27 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                              velocities=velocities, pressures=pressures, damping=damping)
     except InputError as exc:
         raise InputError(f"{src}: {exc}") from None
+    rebar = None
+    if bars is not None:
+        from dataclasses import replace
+
+        from femdem.reinforcement import SphereHost
+
+        bondable = np.ones(dm.n_particles, bool)
+        bondable[br.coupled] = False           # the tied spheres follow the FE field, where the bars are embedded
+        host = SphereHost(dm.particle_x0, dm.particle_radius, dm.particle_mass, bondable, params.young_de,
+                          params.tensile_strength, params.softening, params.gamma,
+                          params.contact_friction_angle)
+        rebar = _make_rebar(loaded, bars, bounds, params, spheres=host, mesh=br.fe_mesh)
+        fe = replace(fe, node_mass=fe.node_mass + rebar.rebar.fe_mass(fe.n_nodes))
     kw = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations,
           "relaxation_profile": cs.relaxation_profile}
     try:
         model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
         dt_crit = min(model.dt_fe, model.dt_de)
+        if rebar is not None:
+            rows = rebar.rebar.stiffness_rows(dm.particle_mass, fe.node_mass)
+            dt_crit = min(_fe_step_with_rebar(model.dt_fe, rows), _de_step_with_rebar(dm, rows))
         if drv is not None:
             # unweighted masses: the weighted spheres of the overlap are tied to the FE field
             dt_crit = min(dt_crit, drv.imp.stable_step(dm.particle_radius, dm.particle_mass / br.particle_weight))
@@ -372,11 +426,15 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                        tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume),
                        monitors=_monitors(loaded, particle_x0=dm.particle_x0, particle_radius=dm.particle_radius,
                                           de_region=region, fe_mesh=br.fe_mesh))
+    if rebar is not None:
+        part.attach_rebar(rebar)
     if drv is not None:
         dem_part.watch.floor = fe_part.watch.floor = drv.imp.kinetic_energy()
     if checkpoint is None:
         sol.dem.state.particle_v[:] = np.array(dem.initial_velocity)
         sol.fe_state.node_v[:] = np.array(spec.initial_velocity)
+        if rebar is not None:
+            rebar.rebar.node_v[:] = np.array(dem.initial_velocity)
     else:
         part.restore(checkpoint)
         if float(checkpoint["dem/dt"]) != dt:
@@ -391,13 +449,92 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
 def _tensile_strength(loaded: LoadedCase) -> float:
     """Macroscopic f_t of the DEM law in use: the achieved value in the `[calibration]` table of `dem.params`
     (written by `femdem calibrate`), else the built-in calibration's target [Pa]."""
-    import tomllib
-
     from femdem.studies.uniaxial import TARGET_TENSILE_STRENGTH
 
-    if loaded.case.dem.params is not None:
+    return _calibrated(loaded, "tensile_strength", TARGET_TENSILE_STRENGTH)
+
+
+def _calibrated(loaded: LoadedCase, name: str, default: float) -> float:
+    """The achieved (else target) value of `name` in the `[calibration]` table of `dem.params`, else `default`."""
+    import tomllib
+
+    if loaded.case.dem is not None and loaded.case.dem.params is not None:
         cal = tomllib.loads(loaded.resolve_path(loaded.case.dem.params).read_text()).get("calibration", {})
-        for key in ("achieved_tensile_strength", "target_tensile_strength"):
+        for key in (f"achieved_{name}", f"target_{name}"):
             if isinstance(cal.get(key), (int, float)) and cal[key] > 0:
                 return float(cal[key])
-    return TARGET_TENSILE_STRENGTH
+    return default
+
+
+# ------------------------------------------------------------------------------------------- reinforcement
+def _bars(loaded: LoadedCase, lo, hi) -> list:
+    """The bars of `[reinforcement]`; layers span the body's bounding box [lo, hi]."""
+    from femdem.reinforcement import Bar, layer_bars
+
+    spec = loaded.case.reinforcement
+    try:
+        bars = [Bar(tuple(b.start), tuple(b.end), b.diameter, b.name or f"reinforcement.bars.{k}")
+                for k, b in enumerate(spec.bars)]
+        for k, layer in enumerate(spec.layers):
+            bars += layer_bars(lo, hi, direction=layer.direction, normal=layer.normal, value=layer.value,
+                               spacing=layer.spacing, diameter=layer.diameter, cover=layer.cover,
+                               name=layer.name or f"reinforcement.layers.{k}")
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: {exc}") from None
+    return bars
+
+
+def _body_bounds(loaded: LoadedCase, checkpoint, *, mesh=None, x=None, r=None):
+    """Bounding box of the body for the reinforcement layers: the FE mesh's, else the packing's (a restart reads
+    it from the checkpoint: the packing there has lost the spheres inside the bars)."""
+    if checkpoint is not None and "rebar/body_bounds" in checkpoint:
+        lo, hi = checkpoint["rebar/body_bounds"]
+        return lo.copy(), hi.copy()
+    if mesh is not None:
+        return mesh.node_x.min(axis=0), mesh.node_x.max(axis=0)
+    return (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+
+
+def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, mesh=None):
+    """A RebarDriver for `bars` (InputError messages prefixed with the case file)."""
+    from femdem.reinforcement import BondParams, Reinforcement, SteelParams
+    from femdem.solver.extras import RebarDriver
+    from femdem.studies.uniaxial import TARGET_COMPRESSIVE_STRENGTH
+
+    spec = loaded.case.reinforcement
+    fc = spec.compressive_strength or _calibrated(loaded, "compressive_strength", TARGET_COMPRESSIVE_STRENGTH)
+    try:
+        steel = SteelParams(**spec.steel.model_dump())
+        bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, gamma=spec.bond.gamma)
+        rebar = Reinforcement(bars, steel, bond, compressive_strength=fc, segment=spec.segment, spheres=spheres,
+                              mesh=mesh, gravity=loaded.case.run.gravity)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: {exc}") from None
+    return RebarDriver(rebar, bounds)
+
+
+def _without_spheres_in_bars(bars, x, r):
+    """(x, r) less the spheres whose centre lies inside a bar."""
+    from femdem.reinforcement import spheres_in_bars
+
+    keep = ~spheres_in_bars(bars, x)
+    return np.ascontiguousarray(x[keep]), np.ascontiguousarray(r[keep])
+
+
+def _de_step_with_rebar(model, rows) -> float:
+    """The DE region's critical step with the bars' springs: their Gershgorin rows added to the links' per sphere,
+    and the free bar nodes' own rows (`femdem.reinforcement.model`)."""
+    from femdem.solver.timestep import dem_row_bounds
+
+    sph, bar, _ = rows
+    links = dem_row_bounds(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass,
+                           model.link_weight, model.link_kr, model.particle_inertia)
+    lam = max(float((links + sph).max(initial=0.0)), float(bar.max(initial=0.0)))
+    return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
+
+
+def _fe_step_with_rebar(dt_fe: float, rows) -> float:
+    """The FE region's critical step with the embedded bars (Weyl: lambda <= (2 / dt_fe)^2 + the bars' largest FE
+    row)."""
+    lam = float(rows[2].max(initial=0.0))
+    return 2.0 / np.sqrt((2.0 / dt_fe) ** 2 + lam) if lam > 0 else dt_fe

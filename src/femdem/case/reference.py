@@ -21,6 +21,9 @@ SECTIONS = [
     ("[[supports]]", S.Support, "array of tables"), ("velocity = { x = .., y = .., z = .. }", S.Velocity, "inline table"),
     ("region = { shape = .., ... }", S.Region, "inline table"),
     ("[coupling]", S.Coupling, "table"), ("[impactor]", S.Impactor, "table"),
+    ("[reinforcement]", S.Reinforcement, "table"), ("[reinforcement.steel]", S.Steel, "table"),
+    ("[reinforcement.bond]", S.Bond, "table"), ("[[reinforcement.bars]]", S.Bar, "array of tables"),
+    ("[[reinforcement.layers]]", S.Layer, "array of tables"),
     ("[output]", S.Output, "table"), ("[[output.monitors]]", S.Monitor, "array of tables"), ("[run]", S.Run, "table"),
 ]
 

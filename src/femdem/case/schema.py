@@ -264,6 +264,72 @@ class Impactor(Section):
         return self.mass if self.mass is not None else self.density * 4.0 / 3.0 * math.pi * self.radius ** 3
 
 
+class Steel(Section):
+    """Reinforcing steel `[reinforcement.steel]`: elastic-plastic with linear hardening and rupture
+    (docs/reinforcement.md). Defaults: B500B."""
+
+    young: float = F(200e9, unit="Pa", doc="Young's modulus E_s", gt=0)
+    yield_strength: float = F(500e6, unit="Pa", doc="yield stress f_y", gt=0)
+    hardening: float = F(2e9, unit="Pa", doc="plastic tangent modulus H", ge=0)
+    rupture_strain: float = F(0.075, doc="total strain at rupture (tension)", gt=0)
+    density: float = F(7850.0, unit="kg/m^3", doc="density", gt=0)
+
+
+class Bond(Section):
+    """Steel-concrete bond `[reinforcement.bond]` between a bar and the DE spheres around it
+    (docs/reinforcement.md); in the FE region the bars are embedded (perfect bond)."""
+
+    strength: float | None = F(None, unit="Pa", doc="bond strength tau_max (default: 2.0 sqrt(f_c / 1 MPa) MPa, "
+                               "fib Model Code 2010, ribbed bars, unconfined, good bond)", gt=0)
+    slip: float = F(0.6e-3, unit="m", doc="slip at tau_max (sets the bond stiffness)", gt=0)
+    gamma: float | None = F(None, doc="a sphere is bonded when its centre lies within gamma (bar radius + sphere "
+                            "radius) of the bar's axis (default: the DE law's gamma)", ge=1)
+
+
+class Bar(Section):
+    """One straight bar `[[reinforcement.bars]]`."""
+
+    start: Vec3 = F(unit="m", doc="one end of the bar's axis")
+    end: Vec3 = F(unit="m", doc="the other end")
+    diameter: float = F(unit="m", doc="bar diameter", gt=0)
+    name: str | None = F(None, doc="label in messages")
+
+
+class Layer(Section):
+    """A layer of parallel bars `[[reinforcement.layers]]` across the body (the FE mesh's bounding box, or the
+    packing's): a mesh of bars is two layers, one per direction."""
+
+    direction: Axis = F(doc="direction of the bars")
+    normal: Axis = F(doc="normal of the layer's plane")
+    value: float = F(unit="m", doc="coordinate of the plane along `normal` (the bars' axes)")
+    spacing: float = F(unit="m", doc="distance between neighbouring bars", gt=0)
+    diameter: float = F(unit="m", doc="bar diameter", gt=0)
+    cover: float = F(unit="m", doc="distance from the body's faces to the bars' ends and to the outer bars' axes",
+                     ge=0)
+    name: str | None = F(None, doc="label in messages")
+
+
+class Reinforcement(Section):
+    """Steel reinforcement `[reinforcement]` (docs/reinforcement.md): bars given one by one (`bars`) or as layers
+    (`layers`), cut into truss segments; embedded in the FE elements, bonded to the spheres in the DE region,
+    where the spheres whose centre lies inside a bar are removed."""
+
+    steel: Steel = F(Steel(), doc="the steel law")
+    bond: Bond = F(Bond(), doc="the bond law in the DE region")
+    bars: list[Bar] = F([], doc="single bars `[[reinforcement.bars]]`")
+    layers: list[Layer] = F([], doc="layers of bars `[[reinforcement.layers]]`")
+    segment: float | None = F(None, unit="m", doc="target segment length (default: each bar's diameter)", gt=0)
+    compressive_strength: float | None = F(None, unit="Pa", doc="the concrete's f_c for the default bond strength "
+                                           "(default: the achieved f_c of `dem.params`' calibration, else 38e6, the "
+                                           "built-in calibration's target)", gt=0)
+
+    @model_validator(mode="after")
+    def _some_bars(self):
+        if not self.bars and not self.layers:
+            raise CaseRuleError("bars", None, "is missing (give `[[reinforcement.bars]]` or `[[reinforcement.layers]]`)")
+        return self
+
+
 class Monitor(Section):
     """A monitored point `[[output.monitors]]`: its displacement in history.csv (`NAME_disp_x`, ...). In the DE
     region, the mean displacement of the spheres whose centre lies within `radius` of the point; in the FE region
@@ -309,6 +375,7 @@ class Case(Section):
     fem: FEM | None = F(None, doc="the FE region")
     coupling: Coupling | None = F(None, doc="the bridging domain (with both `[dem]` and `[fem]`)")
     impactor: Impactor | None = F(None, doc="a rigid impactor (needs `[dem]`)")
+    reinforcement: Reinforcement | None = F(None, doc="steel bars in the concrete")
     supports: list[Support] = F([], doc="kinematic supports `[[supports]]`")
     output: Output = F(Output(), doc="outputs")
     run: Run = F(doc="the time loop")

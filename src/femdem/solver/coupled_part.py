@@ -46,8 +46,14 @@ class CoupledPart:
         self._fe_gravity = fe.node_mass[:, None] * g[None, :] if np.any(g) else None
         if np.any(g):
             solver.dem.external_force[:] = dem.particle_mass[:, None] * g[None, :]
+        self.rebar = None                            # a RebarDriver (femdem.solver.extras): `attach_rebar`
         solver.extra_forces = self._extra_forces if (impactor is not None or np.any(g)) else None
         self._fe_elem_centroids = None
+
+    def attach_rebar(self, driver) -> None:
+        """Step the reinforcement with the model (its forces with the impactor's, before the trial step)."""
+        self.rebar = driver
+        self.solver.extra_forces = self._extra_forces
 
     # --- the step ------------------------------------------------------------------------------------
     def _extra_forces(self, sol, f_u) -> None:
@@ -56,6 +62,8 @@ class CoupledPart:
         if self.impactor is not None:
             self.impactor.add_sphere_forces(sol.dem)
             self.impactor.add_node_forces(sol.model.fe, sol.fe_state, f_u)
+        if self.rebar is not None:
+            self.rebar.rebar.forces(sol.dem.state.particle_x, sol.dem.force, sol.fe_state.node_u, f_u)
 
     @property
     def dt_critical(self) -> float:
@@ -74,6 +82,8 @@ class CoupledPart:
         sol.step(record=record)
         if self.impactor is not None:
             self.impactor.advance(sol.dt)
+        if self.rebar is not None:
+            self.rebar.rebar.advance(sol.dt)
         if record:
             e = sol.energy()
             self.dem_part._energy = (e["de_kinetic"], e["de_elastic"])
@@ -139,6 +149,8 @@ class CoupledPart:
                                              fe_state=sol.fe_state))
         if self.impactor is not None:
             row.update(self.impactor.history())
+        if self.rebar is not None:
+            row.update(self.rebar.history(sol.dem.state.particle_x))
         return row
 
     def columns(self) -> list[str]:
@@ -152,19 +164,28 @@ class CoupledPart:
     def write_frame(self, folder) -> None:
         self.dem_part.write_frame(folder)
         self.fe_part.write_frame(folder)
+        if self.rebar is not None:
+            self.rebar.write_frame(folder, self.time, self.solver.fe_state)
 
     def series_names(self) -> list[str]:
-        return self.dem_part.series_names() + self.fe_part.series_names()
+        names = self.dem_part.series_names() + self.fe_part.series_names()
+        return names + (["rebar"] if self.rebar is not None else [])
 
     def frame_counts(self) -> dict:
-        return {**self.dem_part.frame_counts(), **self.fe_part.frame_counts()}
+        out = {**self.dem_part.frame_counts(), **self.fe_part.frame_counts()}
+        if self.rebar is not None:
+            out.update(self.rebar.frame_counts())
+        return out
 
     def initial_energies(self) -> None:
         self.dem_part.initial_energies()
         self.fe_part.initial_energies()
 
     def adopt_series(self, name, series) -> None:
-        (self.fe_part if name == "fe" else self.dem_part).adopt_series(name, series)
+        if name == "rebar":
+            self.rebar.adopt_series(series)
+        else:
+            (self.fe_part if name == "fe" else self.dem_part).adopt_series(name, series)
 
     # --- checkpoint ----------------------------------------------------------------------------------
     def state_arrays(self) -> dict:
@@ -178,6 +199,8 @@ class CoupledPart:
                     "coupled/warned": np.array(["FE zone" in self._warned, "overlap" in self._warned])})
         if self.impactor is not None:
             out.update(self.impactor.state_arrays())
+        if self.rebar is not None:
+            out.update(self.rebar.state_arrays())
         return out
 
     def restore(self, arrays: dict) -> None:
@@ -193,6 +216,8 @@ class CoupledPart:
         self._warned = {z for z, w in zip(("FE zone", "overlap"), arrays["coupled/warned"]) if w}
         if self.impactor is not None:
             self.impactor.restore(arrays)
+        if self.rebar is not None:
+            self.rebar.restore(arrays)
 
     def summary(self) -> dict:
         m, sol = self.solver.model, self.solver
@@ -208,6 +233,8 @@ class CoupledPart:
                             "overlap_stress_ratio_max": self.stress_ratio["overlap"]}}
         if self.impactor is not None:
             out["impactor"] = self.impactor.summary()
+        if self.rebar is not None:
+            out["reinforcement"] = self.rebar.summary()
         if self.warnings:
             out["warnings"] = list(self.warnings)
         return out
@@ -215,5 +242,6 @@ class CoupledPart:
     def describe(self) -> str:
         m = self.solver.model
         br = m.bridging
-        return (f"coupled: {self.dem_part.describe()}; {self.fe_part.describe()}; overlap {br.n_layers} layers "
+        text = (f"coupled: {self.dem_part.describe()}; {self.fe_part.describe()}; overlap {br.n_layers} layers "
                 f"({br.width:.4g} m, {br.de_layers:.2f} DE layers), {m.n_coupled} tied spheres")
+        return text + (f"; {self.rebar.describe()}" if self.rebar is not None else "")

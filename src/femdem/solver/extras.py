@@ -164,3 +164,44 @@ def impact_surface_stiffness(concrete_young: float, elem_size: float) -> float:
     """Penalty stiffness of an FE surface node against the impactor: the linear sphere law with the element
     half-size as the sphere radius, E pi h/2 [N/m]."""
     return concrete_young * math.pi * 0.5 * elem_size
+
+
+class RebarDriver:
+    """The reinforcement of a run (`femdem.reinforcement.Reinforcement`) for the parts: its ParaView series
+    ``rebar``, history columns, checkpoint arrays and summary."""
+
+    def __init__(self, rebar, bounds):
+        self.rebar = rebar
+        self.bounds = np.asarray(bounds, float)     # (2, 3) the body's box that laid out the layers
+        self._series = None
+
+    def write_frame(self, folder, time: float, fe_state=None) -> None:
+        from femdem.io.vtk import PvdSeries
+
+        if self._series is None:
+            self._series = PvdSeries(folder, "rebar")
+        fe = (fe_state.node_u, fe_state.node_v) if fe_state is not None else (None, None)
+        points, cells, point_data, cell_data = self.rebar.frame(*fe)
+        self._series.add(time, points, cells, point_data=point_data, cell_data=cell_data)
+        self._series.close()
+
+    def frame_counts(self) -> dict:
+        return {"rebar": len(self._series.frames)} if self._series is not None else {}
+
+    def adopt_series(self, series) -> None:
+        self._series = series
+
+    def history(self, sphere_x) -> dict:
+        return self.rebar.history(sphere_x)
+
+    def state_arrays(self) -> dict:
+        return {**self.rebar.state_arrays(), "rebar/body_bounds": self.bounds}
+
+    def restore(self, arrays: dict) -> None:
+        self.rebar.restore(arrays)
+
+    def summary(self) -> dict:
+        return self.rebar.summary()
+
+    def describe(self) -> str:
+        return self.rebar.describe()

@@ -90,6 +90,7 @@ class DEMPart:
         self.impactor = None          # an ImpactorDriver (femdem.solver.extras), set by the builder
         self.monitors = None          # Monitors of the DE region
         self.particle_alpha = None    # alpha at the sphere centres (coupled models)
+        self.rebar = None             # a RebarDriver (femdem.solver.extras), set by the builder
         for s in supports:
             for c in s.fixed:
                 solver.fixed[s.ids, c] = True
@@ -118,12 +119,16 @@ class DEMPart:
         sv.compute_forces()
         if self.impactor is not None:
             self.impactor.add_sphere_forces(sv)
+        if self.rebar is not None:
+            self.rebar.rebar.forces(sv.state.particle_x, sv.force)
         if record:
             v_old = sv.state.particle_v.copy()
             elastic = sv.elastic_energy()
         sv.advance()
         if self.impactor is not None:
             self.impactor.advance(sv.dt)
+        if self.rebar is not None:
+            self.rebar.rebar.advance(sv.dt)
         sv.update_contacts()
         if record:
             self._energy = (sv.kinetic_energy(), elastic)
@@ -158,6 +163,8 @@ class DEMPart:
             row.update(self.monitors.history(dem_state=st, dem_x0=x0))
         if self.impactor is not None:
             row.update(self.impactor.history())
+        if self.rebar is not None:
+            row.update(self.rebar.history(st.particle_x))
         return row
 
     def columns(self) -> list[str]:
@@ -199,6 +206,8 @@ class DEMPart:
                        cell_data={"force": [force], "normal_force": [fn], "damage": [sv.link_damage()],
                                   "broken": [st.link_state.astype(np.float64)]})
             series.close()
+        if self.rebar is not None:
+            self.rebar.write_frame(folder, st.time)
 
     def _get_series(self, folder, name) -> PvdSeries:
         if name not in self._series:
@@ -206,17 +215,23 @@ class DEMPart:
         return self._series[name]
 
     def series_names(self) -> list[str]:
-        return [n for n in ("particles", "links") if self._want[n]]
+        return [n for n in ("particles", "links") if self._want[n]] + (["rebar"] if self.rebar is not None else [])
 
     def frame_counts(self) -> dict:
-        return {n: len(s.frames) for n, s in self._series.items()}
+        out = {n: len(s.frames) for n, s in self._series.items()}
+        if self.rebar is not None:
+            out.update(self.rebar.frame_counts())
+        return out
 
     def initial_energies(self) -> None:
         """Energies of the initial state (links undeformed: no elastic energy)."""
         self._energy = (self.solver.kinetic_energy(), 0.0)
 
     def adopt_series(self, name: str, series: PvdSeries) -> None:
-        self._series[name] = series
+        if name == "rebar":
+            self.rebar.adopt_series(series)
+        else:
+            self._series[name] = series
 
     # --- checkpoint ---------------------------------------------------------------------------------
     def state_arrays(self) -> dict:
@@ -230,6 +245,8 @@ class DEMPart:
         out.update(self.watch.arrays("dem/"))
         if self.impactor is not None:
             out.update(self.impactor.state_arrays())
+        if self.rebar is not None:
+            out.update(self.rebar.state_arrays())
         return out
 
     def restore(self, arrays: dict) -> None:
@@ -251,6 +268,8 @@ class DEMPart:
         self.watch.restore(arrays, "dem/")
         if self.impactor is not None:
             self.impactor.restore(arrays)
+        if self.rebar is not None:
+            self.rebar.restore(arrays)
 
     def summary(self) -> dict:
         sv, m, st = self.solver, self.solver.model, self.solver.state
@@ -261,12 +280,15 @@ class DEMPart:
                "kinetic_energy": sv.kinetic_energy(), "contacts": sv.contacts.n}
         if self.impactor is not None:
             out["impactor"] = self.impactor.summary()
+        if self.rebar is not None:
+            out["reinforcement"] = self.rebar.summary()
         return out
 
     def describe(self) -> str:
         m = self.solver.model
-        return (f"DEM: {m.n_particles} spheres, {m.n_links} links (coordination {m.coordination:.2f}), "
+        text = (f"DEM: {m.n_particles} spheres, {m.n_links} links (coordination {m.coordination:.2f}), "
                 f"stable step {self.dt_critical:.4g} s")
+        return text + (f"; {self.rebar.describe()}" if self.rebar is not None else "")
 
 
 # ----------------------------------------------------------------------------------------------------- FE
@@ -292,6 +314,7 @@ class FEPart:
         self._reaction = {}
         self._f_int = np.zeros_like(state.node_u)
         self.monitors = None          # Monitors of the FE region
+        self.rebar = None             # a RebarDriver (femdem.solver.extras), set by the builder (FE-only runs)
 
     @property
     def time(self) -> float:
@@ -305,11 +328,18 @@ class FEPart:
             start(self.model, self.state, self.dt, self.work)
 
     def step(self, record: bool) -> None:
-        from femdem.fem import fe_internal_force, kinetic_energy, step, strain_energy
+        from femdem.fem import commit, fe_internal_force, kinetic_energy, strain_energy, total_force, trial_displacement
 
         if record:
             v_old = self.state.node_v.copy()
-        step(self.model, self.state, self.dt, self.work)
+        st = self.state
+        force = total_force(self.model, st, self.work)
+        if self.rebar is not None:
+            self.rebar.rebar.forces(fe_u=st.node_u, fe_f=force)
+        trial_displacement(self.model, st, force, self.dt, self.work.u_trial)
+        commit(st, self.work.u_trial, self.dt)
+        if self.rebar is not None:
+            self.rebar.rebar.advance(self.dt)
         if record:
             st = self.state
             fe_internal_force(self.model, st.node_u, self._f_int, self.work)
@@ -332,6 +362,8 @@ class FEPart:
                 row[f"{s.name}_fem_disp_{axis}"] = float(np.mean(self.state.node_u[s.ids, c]))
         if self.monitors is not None:
             row.update(self.monitors.history(fe_state=self.state))
+        if self.rebar is not None:
+            row.update(self.rebar.history(None))
         return row
 
     def columns(self) -> list[str]:
@@ -365,12 +397,17 @@ class FEPart:
                          point_data={"displacement": st.node_u, "velocity": st.node_v, "alpha": alpha},
                          cell_data={"stress": [elem_stress_voigt(m, st.node_u)]})
         self._series.close()
+        if self.rebar is not None:
+            self.rebar.write_frame(folder, st.time, st)
 
     def series_names(self) -> list[str]:
-        return ["fe"] if self._write else []
+        return (["fe"] if self._write else []) + (["rebar"] if self.rebar is not None else [])
 
     def frame_counts(self) -> dict:
-        return {"fe": len(self._series.frames)} if self._series is not None else {}
+        out = {"fe": len(self._series.frames)} if self._series is not None else {}
+        if self.rebar is not None:
+            out.update(self.rebar.frame_counts())
+        return out
 
     def initial_energies(self) -> None:
         from femdem.fem import fe_internal_force, kinetic_energy, strain_energy
@@ -379,12 +416,17 @@ class FEPart:
         self._energy = (kinetic_energy(self.model, self.state.node_v), strain_energy(self.state.node_u, self._f_int))
 
     def adopt_series(self, name: str, series: PvdSeries) -> None:
-        self._series = series
+        if name == "rebar":
+            self.rebar.adopt_series(series)
+        else:
+            self._series = series
 
     def state_arrays(self) -> dict:
         out = {"fem/state/node_u": self.state.node_u, "fem/state/node_v": self.state.node_v,
                "fem/state/time": np.asarray(self.state.time), "fem/dt": np.asarray(self.dt)}
         out.update(self.watch.arrays("fem/"))
+        if self.rebar is not None:
+            out.update(self.rebar.state_arrays())
         return out
 
     def restore(self, arrays: dict) -> None:
@@ -396,15 +438,23 @@ class FEPart:
             setattr(self.state, k, np.ascontiguousarray(a.copy()))
         self.state.time = float(arrays["fem/state/time"])
         self.watch.restore(arrays, "fem/")
+        if self.rebar is not None:
+            self.rebar.restore(arrays)
 
     def summary(self) -> dict:
         from femdem.fem import kinetic_energy
 
         m = self.model
-        return {"n_nodes": m.n_nodes, "n_elems": m.n_elems, "element": m.elem_type.meshio_name, "dt_critical": self.dt_critical,
-                "max_displacement": float(np.max(np.linalg.norm(self.state.node_u, axis=1))),
-                "kinetic_energy": kinetic_energy(m, self.state.node_v)}
+        out = {"n_nodes": m.n_nodes, "n_elems": m.n_elems, "element": m.elem_type.meshio_name,
+               "dt_critical": self.dt_critical,
+               "max_displacement": float(np.max(np.linalg.norm(self.state.node_u, axis=1))),
+               "kinetic_energy": kinetic_energy(m, self.state.node_v)}
+        if self.rebar is not None:
+            out["reinforcement"] = self.rebar.summary()
+        return out
 
     def describe(self) -> str:
         m = self.model
-        return f"FE: {m.n_nodes} nodes, {m.n_elems} {m.elem_type.meshio_name} elements, stable step {self.dt_critical:.4g} s"
+        text = (f"FE: {m.n_nodes} nodes, {m.n_elems} {m.elem_type.meshio_name} elements, stable step "
+                f"{self.dt_critical:.4g} s")
+        return text + (f"; {self.rebar.describe()}" if self.rebar is not None else "")

@@ -24,13 +24,24 @@ def dem_critical_step(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.n
     """Lower bound of the critical central-difference step of the elastic link network [s]."""
     if len(link_pairs) == 0:
         return np.inf
+    lam = dem_row_bounds(link_pairs, link_kn, link_ks, particle_mass, link_weight, link_kr, particle_inertia).max()
+    return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
+
+
+def dem_row_bounds(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.ndarray, particle_mass: np.ndarray,
+                   link_weight: np.ndarray | None = None, link_kr: np.ndarray | None = None,
+                   particle_inertia: np.ndarray | None = None) -> np.ndarray:
+    """(n,) the block-Gershgorin row sum of each particle [1/s^2] (module docstring); their max bounds lambda_max.
+    Another Gershgorin bound on the same particles (the reinforcement's bonds) adds to them row by row."""
+    row = np.zeros(len(particle_mass))
+    if len(link_pairs) == 0:
+        return row
     a, b = link_pairs[:, 0], link_pairs[:, 1]
     k = link_kn + 3.5 * link_ks
     if link_weight is not None:
         k = k * link_weight
     ma, mb = particle_mass[a], particle_mass[b]
     cross = k / np.sqrt(ma * mb)
-    row = np.zeros(len(particle_mass))
     np.add.at(row, a, k / ma + cross)
     np.add.at(row, b, k / mb + cross)
     if link_kr is not None and len(link_kr):
@@ -39,8 +50,7 @@ def dem_critical_step(link_pairs: np.ndarray, link_kn: np.ndarray, link_ks: np.n
         cross_r = kr / np.sqrt(ia * ib)
         np.add.at(row, a, kr / ia + cross_r)
         np.add.at(row, b, kr / ib + cross_r)
-    lam = row.max()
-    return 2.0 / np.sqrt(lam) if lam > 0 else np.inf
+    return row
 
 
 def stable_step(dt_crit: float, safety: float) -> float:
