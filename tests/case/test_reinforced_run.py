@@ -151,3 +151,22 @@ def test_bad_reinforcement(tmp_path, capsys, old, new, message):
 def test_reinforcement_without_bars(tmp_path, capsys):
     err = _bad(tmp_path, capsys, COUPLED_CASE.replace("[output]", "[reinforcement]\nsegment = 0.01\n[output]"))
     assert "reinforcement.bars: is missing" in err, err
+
+
+def test_reinforced_coupled_model_conserves_momentum(tmp_path):
+    """No impactor, no supports, the spheres set moving and the mesh at rest: the multipliers, the embedded and
+    the bonded bars exchange momentum, and the total (spheres, FE nodes, free bar nodes) stays what it was."""
+    text = RC_CASE
+    start, stop = text.index("[impactor]"), text.index("[[output.monitors]]")
+    text = text[:start] + text[stop:]
+    text = text.replace("[dem]\n", "[dem]\ninitial_velocity = [0.5, -0.2, 0.3]\n", 1)
+    case = tmp_path / "case.toml"
+    case.write_text(text)
+    out = tmp_path / "out"
+    assert main(["run", str(case), "--out", str(out), "--quiet", "--set", "run.duration=2e-5"]) == 0
+    h = read_history(out / "history.csv")
+    p = np.column_stack([h["momentum_x"], h["momentum_y"], h["momentum_z"]])
+    s = json.loads((out / "summary.json").read_text())["coupled"]
+    assert s["reinforcement"]["bonds"] > 0 and h["rebar_elastic_energy"].max() > 0
+    assert h["rebar_kinetic_energy"][-1] < 0.5 * h["rebar_kinetic_energy"][0]      # the bars gave momentum away
+    np.testing.assert_allclose(p, np.broadcast_to(p[0], p.shape), atol=1e-12 * np.abs(p[0]).max())

@@ -251,15 +251,18 @@ def test_layers_and_bad_bars():
         Reinforcement([Bar((0, 0, 0), (1, 0, 0), 0.01)], STEEL, BondParams(), compressive_strength=38e6)
 
 
-def test_a_broken_bond_bears_in_compression_with_friction():
-    """One bond of a sphere 2 mm from a bar's axis: opened past rupture it breaks and carries nothing while open;
-    pressed towards the bar it bears k_n u_r, and its slip force is capped at tan(phi_c) |F_r| (Coulomb)."""
+def test_bond_opening_gap_and_broken_bond():
+    """One bond of a sphere 2.5 mm from a bar's axis. Opening: elastic k_n u_r to f_t A_k, then (past (1 + zeta)
+    times that) a gap carrying no tension, the slip capacity reduced to (1 - u_r / h_r) tau_max A_k; at u_r = h_r
+    (the rib height) the bond is broken: open it carries nothing, pressed towards the bar it bears k_n u_r, and
+    its slip force is capped at tan(phi_c) |F_r| (Coulomb)."""
     x = np.array([[0.005, 0.0, 0.0025]])
     r = np.array([1e-3])
     rb = Reinforcement([Bar((0.0, 0.0, 0.0), (0.01, 0.0, 0.0), 0.002)], STEEL, BondParams(),
                        compressive_strength=38e6, spheres=_host(x, r), segment=0.01, unbonded=True)
     assert len(rb.bond_sphere) == 1
-    kn, ft = rb.bond_kn[0], rb.bond_ft[0]
+    kn, ft, gap, cap = rb.bond_kn[0], rb.bond_ft[0], rb.bond_gap[0], rb.bond_cap[0]
+    assert_allclose(gap, 0.07 * 0.002)
     f = np.zeros_like(x)
 
     def at(dz, dx=0.0):
@@ -267,11 +270,16 @@ def test_a_broken_bond_bears_in_compression_with_friction():
         rb.forces(x + [[dx, 0.0, dz]], f)
         return f[0].copy()
 
-    assert_allclose(at(0.5 * ft / kn), [0.0, 0.0, -0.5 * ft], rtol=1e-9)        # elastic opening
-    at(1.01 * (1 + P.softening) * ft / kn)
+    assert_allclose(at(0.5 * ft / kn), [0.0, 0.0, -0.5 * ft], rtol=1e-9)         # elastic opening
+    u = 0.3 * gap                                                                 # far past f_t: a gap
+    fz = at(u)
+    assert rb.bond_state[0] == 0 and abs(fz[2]) < 1e-9 * ft
+    fx = at(u, dx=0.01)[0]                                                        # slides: reduced capacity
+    assert_allclose(-fx, 0.7 * cap, rtol=1e-9)
+    at(1.01 * gap)
     assert rb.bond_state[0] == 1
-    assert not at(0.5 * ft / kn).any()                                           # open: nothing
+    assert not at(0.5 * ft / kn).any()                                            # open: nothing
     fz = at(-1e-6)[2]
-    assert_allclose(fz, kn * 1e-6, rtol=1e-9)                                   # pushed back by the bar
-    fx = at(-1e-6, dx=1e-3)[0]                                                   # slides along the bar
+    assert_allclose(fz, kn * 1e-6, rtol=1e-9)                                     # pushed back by the bar
+    fx = at(-1e-6, dx=0.011)[0]                                                   # slides along the bar
     assert_allclose(-fx, math.tan(P.contact_friction_angle) * kn * 1e-6, rtol=1e-9)

@@ -505,7 +505,8 @@ def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, 
     fc = spec.compressive_strength or _calibrated(loaded, "compressive_strength", TARGET_COMPRESSIVE_STRENGTH)
     try:
         steel = SteelParams(**spec.steel.model_dump())
-        bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, gamma=spec.bond.gamma)
+        bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, rib_height=spec.bond.rib_height,
+                          gamma=spec.bond.gamma)
         rebar = Reinforcement(bars, steel, bond, compressive_strength=fc, segment=spec.segment, spheres=spheres,
                               mesh=mesh, gravity=loaded.case.run.gravity)
     except InputError as exc:

@@ -282,6 +282,8 @@ class Bond(Section):
     strength: float | None = F(None, unit="Pa", doc="bond strength tau_max (default: 2.0 sqrt(f_c / 1 MPa) MPa, "
                                "fib Model Code 2010, ribbed bars, unconfined, good bond)", gt=0)
     slip: float = F(0.6e-3, unit="m", doc="slip at tau_max (sets the bond stiffness)", gt=0)
+    rib_height: float = F(0.07, doc="the ribs' height relative to the bar diameter: the bond holds less as the "
+                          "concrete moves off the bar and is lost at that gap", gt=0)
     gamma: float | None = F(None, doc="a sphere is bonded when its centre lies within gamma (bar radius + sphere "
                             "radius) of the bar's axis (default: the DE law's gamma)", ge=1)
 

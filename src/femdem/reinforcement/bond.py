@@ -8,15 +8,18 @@ t = (x_b - x_a) / |x_b - x_a|::
     delta_t = delta . t,    delta_n = delta - delta_t t  slip along the bar, radial/transverse part
     radial:  u_r = delta_n . e_r (e_r: the unit radial direction from the axis to the sphere, u_r > 0 opening);
              F_r = the DE law's normal force of u_r (`femdem.dem.laws.hentz.normal_force`: elastic k_n to f_t A_k,
-             softening to zero at (1 + zeta) times the elastic opening, secant unloading, elastic in compression);
-             the circumferential rest of delta_n elastic, k_n
-    slip:    F_t = k_t (delta_t - s_p),  |F_t| <= (1 - D) F_b,  F_b = tau_max A_k (elastic-perfectly plastic, s_p
-             the slip; D the radial damage: a bond whose concrete has split around the bar holds less)
+             softening to zero at (1 + zeta) times the elastic opening, secant unloading, elastic in compression;
+             past that the gap carries no tension); the circumferential rest of delta_n elastic, k_n
+    slip:    F_t = k_t (delta_t - s_p),  |F_t| <= (1 - <u_r>/h_r) F_b,  F_b = tau_max A_k (elastic-perfectly plastic,
+             s_p the slip): the ribs (height h_r) interlock less as the concrete moves off the bar
     force on the sphere  -(F_t t + F_n);  on the nodes  (1 - s) and s times  +(F_t t + F_n)
 
-A bond whose radial opening reaches rupture is broken, and from then on acts as the DE law's broken links do: in
-radial compression only (F_r = k_n min(u_r, 0): the split concrete still bears on the bar) with Coulomb friction
-along the bar, |F_t| <= tan(phi_c) |F_r|, and nothing around it. The bond area A_k = pi d L / N_b shares the bar's
+A bond whose opening reaches the rib height h_r has lost the bar (the cover has spalled off): it is broken, and
+from then on acts as the DE law's broken links do, in radial compression only (F_r = k_n min(u_r, 0): the
+concrete still bears on the bar) with Coulomb friction along the bar, |F_t| <= tan(phi_c) |F_r|, and nothing
+around it. Splitting of the concrete itself is the DE links' business; the bond's radial tension only holds the
+concrete on the bar until the gap opens (a gap of f_t R / E_DE, a tenth of a micrometre: the size of the
+elastic strains around a loaded bar, which must not undo the bond). The bond area A_k = pi d L / N_b shares the bar's
 surface over its N_b bonds, so the pull-out capacity of a bar bonded over a length L is tau_max pi d L
 (a closed form the tests check). Parameters (`BondParams`): tau_max and the slip s_1 at which it is reached
 (k_t = tau_max A_k / s_1: the secant of the fib Model Code 2010 bond-slip curve, §6.1.1, at its peak), k_n =
@@ -45,12 +48,15 @@ class BondParams:
     strength : tau_max [Pa]; None: 2.0 sqrt(f_c / 1 MPa) MPa, the fib Model Code 2010 value for ribbed bars in
         unconfined concrete with good bond conditions (Table 6.1-1), from the concrete's compressive strength
     slip : s_1 [m], the slip at tau_max (Model Code 2010, unconfined: 0.6 mm)
+    rib_height : h_r / d, the ribs' height relative to the bar diameter (the radial gap at which the bond is lost;
+        0.07: ribbed bars, EN 10080 / ISO 6935-2 ribs are 0.05-0.1 d high)
     gamma : a sphere is bonded when its centre lies within gamma (R_bar + R_j) of the bar's axis (None: the DE
         law's interaction range)
     """
 
     strength: float | None = None
     slip: float = 0.6e-3
+    rib_height: float = 0.07
     gamma: float | None = None
 
     def __post_init__(self):
@@ -58,6 +64,8 @@ class BondParams:
             raise InputError(f"reinforcement.bond.strength = {self.strength:g}: must be > 0")
         if not (self.slip > 0.0 and math.isfinite(self.slip)):
             raise InputError(f"reinforcement.bond.slip = {self.slip:g}: must be > 0")
+        if not (self.rib_height > 0.0 and math.isfinite(self.rib_height)):
+            raise InputError(f"reinforcement.bond.rib_height = {self.rib_height:g}: must be > 0")
         if self.gamma is not None and not self.gamma >= 1.0:
             raise InputError(f"reinforcement.bond.gamma = {self.gamma:g}: must be ≥ 1")
 
@@ -69,12 +77,13 @@ class BondParams:
 
 
 @njit(cache=True)
-def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_cap, bond_ft, zeta, tan_c,
+def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_cap, bond_ft, bond_gap, zeta, tan_c,
                 seg_nodes, node_x, sphere_x, bond_state, bond_slip, bond_kappa, sphere_f, node_f):
     """Bond forces, added to `sphere_f` and `node_f`; returns the slip work of this step [J].
 
     bond_sphere, bond_seg : (k,) int64; bond_s : (k,) position on the segment in [0, 1]; bond_d0 : (k, 3) [m];
-    bond_kt, bond_kn : (k,) [N/m]; bond_cap : (k,) F_b [N]; bond_ft : (k,) radial tensile limit [N]; zeta : the
+    bond_kt, bond_kn : (k,) [N/m]; bond_cap : (k,) F_b [N]; bond_ft : (k,) radial tensile limit [N];
+    bond_gap : (k,) h_r, the opening at which the bond is lost [m]; zeta : the
     softening ductility; tan_c : tan(phi_c), the friction of broken bonds; seg_nodes : (s, 2); node_x : (n, 3) bar
     nodes; sphere_x : (p, 3) spheres.
     Updated: bond_state (k,) int8, bond_slip (k,) s_p [m], bond_kappa (k,) largest opening [m].
@@ -117,7 +126,7 @@ def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_c
         if bond_state[k] != BROKEN:
             fr, kap, damage, broken = normal_force(opening, bond_kn[k], bond_ft[k], zeta, bond_kappa[k])
             bond_kappa[k] = kap
-            if broken:
+            if opening >= bond_gap[k]:
                 bond_state[k] = BROKEN
         if bond_state[k] == BROKEN:          # compression and friction only
             fr = bond_kn[k] * min(opening, 0.0)
@@ -126,7 +135,7 @@ def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_c
             n1 = opening * q1
             n2 = opening * q2
         else:
-            cap = bond_cap[k] * (1.0 - damage)
+            cap = bond_cap[k] * (1.0 - max(opening, 0.0) / bond_gap[k])
         ft = bond_kt[k] * (et - bond_slip[k])
         if abs(ft) > cap:
             sgn = 1.0 if ft > 0.0 else -1.0

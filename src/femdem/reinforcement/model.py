@@ -182,9 +182,11 @@ class Reinforcement:
             self.bond_kn = spheres.young_de * A / spheres.radius[self.bond_sphere]
             self.bond_cap = self.tau_max * A
             self.bond_ft = spheres.tensile_strength * A
+            diameter = np.array([b.diameter for b in self.bars])[self.seg_bar[self.bond_seg]]
+            self.bond_gap = self.bond.rib_height * diameter
         else:
             self.bond_d0 = np.zeros((0, 3))
-            self.bond_kt = self.bond_kn = self.bond_cap = self.bond_ft = np.zeros(0)
+            self.bond_kt = self.bond_kn = self.bond_cap = self.bond_ft = self.bond_gap = np.zeros(0)
 
     # --- what the regions need -----------------------------------------------------------------------
     def fe_mass(self, n_fe_nodes: int) -> np.ndarray:
@@ -251,7 +253,8 @@ class Reinforcement:
                                             self.seg_eps_p, self.seg_q, self.seg_stress, self.node_f)
         if len(self.bond_sphere):
             self.slip_work += bond_forces(self.bond_sphere, self.bond_seg, self.bond_s, self.bond_d0, self.bond_kt,
-                                          self.bond_kn, self.bond_cap, self.bond_ft, self.zeta, self.tan_c,
+                                          self.bond_kn, self.bond_cap, self.bond_ft, self.bond_gap, self.zeta,
+                                          self.tan_c,
                                           self.seg_nodes,
                                           self.node_x, sphere_x, self.bond_state, self.bond_slip, self.bond_kappa,
                                           sphere_f, self.node_f)
@@ -268,6 +271,11 @@ class Reinforcement:
         """Of the free nodes [J] (the embedded ones' is in the FE region's)."""
         f = self.free_ids
         return float(0.5 * np.sum(self.node_mass[f] * np.sum(self.node_v[f] ** 2, axis=1)))
+
+    def momentum(self) -> np.ndarray:
+        """(3,) of the free nodes [kg m/s] (half-step velocities)."""
+        f = self.free_ids
+        return (self.node_mass[f, None] * self.node_v[f]).sum(axis=0)
 
     def steel_energy(self) -> float:
         """Elastic energy of the segments [J]."""

@@ -140,8 +140,11 @@ class CoupledPart:
         row = self.dem_part.history()
         row.update(self.fe_part.history())
         e = sol.energy()
-        row.update({"multiplier_work": e["multiplier_work"], "momentum_x": e["momentum_x"],
-                    "momentum_y": e["momentum_y"], "momentum_z": e["momentum_z"],
+        p = [e["momentum_x"], e["momentum_y"], e["momentum_z"]]
+        if self.rebar is not None:              # the free bar nodes' (the embedded ones' mass is the FE nodes')
+            p = np.add(p, self.rebar.rebar.momentum())
+        row.update({"multiplier_work": e["multiplier_work"], "momentum_x": p[0],
+                    "momentum_y": p[1], "momentum_z": p[2],
                     "fe_stress_ratio_max": self.stress_ratio["FE zone"],
                     "overlap_stress_ratio_max": self.stress_ratio["overlap"]})
         if self.monitors is not None:

@@ -15,4 +15,5 @@ STUDIES = {
     "rotation": "femdem.studies.rotation",
     "reflection": "femdem.studies.reflection",
     "slab": "femdem.studies.slab",
+    "pullout": "femdem.studies.pullout",
 }
