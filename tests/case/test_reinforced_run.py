@@ -6,7 +6,7 @@ import json
 import meshio
 import numpy as np
 import pytest
-from case_texts import COUPLED_CASE, DEM_CASE
+from case_texts import COUPLED_CASE, DEM_CASE, FE_CASE
 from test_run import pvd_files
 
 from femdem.cli import main
@@ -30,6 +30,15 @@ start = [0.006, 0.006, 0.001]
 end = [0.006, 0.006, 0.023]
 diameter = 0.003
 name = "axis"
+
+[output]""")
+
+
+FE_RC_CASE = FE_CASE.replace("[output]", """
+[[reinforcement.bars]]
+start = [0.0, 0.01, 0.01]
+end = [0.2, 0.01, 0.01]
+diameter = 0.006
 
 [output]""")
 
@@ -105,7 +114,6 @@ def test_reinforced_dem_run_and_restart(tmp_path):
     rb = json.loads((out / "summary.json").read_text())["dem"]["reinforcement"]
     assert rb["embedded_nodes"] == 0 and rb["bonds"] > 0 and rb["max_stress"] > 0
     full = read_checkpoint(out / "checkpoint.npz")
-    half = read_checkpoint(next(out.glob("checkpoint*.npz")))
     n, dt = int(full["step"]), float(full["dem/dt"])
     mid = tmp_path / "mid"
     assert main(["run", str(case), "--out", str(mid), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
@@ -116,7 +124,6 @@ def test_reinforced_dem_run_and_restart(tmp_path):
     for key in full:
         if key != "case":
             np.testing.assert_array_equal(end[key], full[key], err_msg=key)
-    assert half is not None
 
 
 def _bad(tmp_path, capsys, text):
@@ -141,6 +148,7 @@ def _bad(tmp_path, capsys, text):
     ("[[reinforcement.layers]]\ndirection", "[[reinforcement.bars]]\nstart = [0.05, 0.03, 0.005]\n"
      "end = [0.3, 0.03, 0.005]\ndiameter = 0.004\n[[reinforcement.layers]]\ndirection",
      "reinforcement.bars.0 leaves the body near"),
+    ("spacing = 0.02", "spacing = 0.003", "reinforcement.layers.0: spacing = 0.003 m is less than the diameter"),
 ])
 def test_bad_reinforcement(tmp_path, capsys, old, new, message):
     assert old in RC_CASE
@@ -170,3 +178,92 @@ def test_reinforced_coupled_model_conserves_momentum(tmp_path):
     assert s["reinforcement"]["bonds"] > 0 and h["rebar_elastic_energy"].max() > 0
     assert h["rebar_kinetic_energy"][-1] < 0.5 * h["rebar_kinetic_energy"][0]      # the bars gave momentum away
     np.testing.assert_allclose(p, np.broadcast_to(p[0], p.shape), atol=1e-12 * np.abs(p[0]).max())
+
+
+@pytest.mark.parametrize("element", ["hex8", "tet4"])
+def test_reinforced_fe_run(tmp_path, element):
+    """FE only: every bar node embedded; the bars' springs lower the reported stable step; the steel's mass is in
+    the nodes' and, with gravity, in their weight."""
+    from femdem.case.builder import build
+    from femdem.case.load import load_case
+
+    text = FE_RC_CASE.replace("[fem]\n", f'[fem]\nelement = "{element}"\n', 1)
+    case = tmp_path / "case.toml"
+    case.write_text(text.replace("[run]\n", "[run]\ngravity = [0.0, 0.0, -9.81]\n", 1))
+    out = tmp_path / "out"
+    assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
+    s = json.loads((out / "summary.json").read_text())
+    rb = s["fem"]["reinforcement"]
+    assert rb["embedded_nodes"] == rb["nodes"] and rb["bonds"] == 0 and rb["max_stress"] > 0
+    plain = tmp_path / "plain.toml"
+    plain.write_text(FE_CASE.replace("[fem]\n", f'[fem]\nelement = "{element}"\n', 1))
+    assert main(["run", str(plain), "--out", str(tmp_path / "p"), "--quiet"]) == 0
+    p = json.loads((tmp_path / "p" / "summary.json").read_text())
+    assert s["dt_critical"] == s["fem"]["dt_critical"] < p["dt_critical"]
+    built = build(load_case(case))
+    model = built.parts[0].model
+    steel = 7850.0 * np.pi * 0.003**2 * 0.2
+    np.testing.assert_allclose(model.node_mass.sum(), 2400.0 * 0.2 * 0.02 * 0.02 + steel, rtol=1e-12)
+    fz = sum(load.values[load.dofs % 3 == 2].sum() for load in model.loads)
+    np.testing.assert_allclose(fz, -9.81 * model.node_mass.sum(), rtol=1e-12)
+
+
+def test_layers_in_a_dem_specimen(tmp_path):
+    """Layers span the packing's box in a DEM-only run; every bar bonded, none embedded."""
+    case = tmp_path / "case.toml"
+    case.write_text(DEM_CASE.replace("[output]", """
+[[reinforcement.layers]]
+direction = "z"
+normal = "x"
+value = 0.006
+spacing = 0.005
+diameter = 0.002
+cover = 0.002
+
+[output]""").replace("duration = 1.2e-4", "duration = 2e-5"))
+    assert main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"]) == 0
+    rb = json.loads((tmp_path / "out" / "summary.json").read_text())["dem"]["reinforcement"]
+    assert rb["bars"] == 2 and rb["embedded_nodes"] == 0 and rb["bonds"] > 0
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("diameter = 0.003", "diameter = 0.05", "reinforcement: the bars take the place of"),
+    ("end = [0.006, 0.006, 0.023]", "end = [0.006, 0.006, 0.06]", "axis leaves the body near (0.006, 0.006, 0.0"),
+    ("[[reinforcement.bars]]", "[reinforcement]\nsegment = 1e-9\n\n[[reinforcement.bars]]",
+     "reinforcement.segment = 1e-09 m cuts the bars into"),
+])
+def test_bad_reinforced_dem_case(tmp_path, capsys, old, new, message):
+    assert DEM_RC_CASE.count(old) == 1
+    err = _bad(tmp_path, capsys, DEM_RC_CASE.replace(old, new))
+    assert message in err, err
+
+
+def test_a_bar_sticking_out_of_the_mesh_is_refused(tmp_path, capsys):
+    """One segment with an embedded and a free node: the free node lies outside the body."""
+    text = FE_RC_CASE.replace("end = [0.2, 0.01, 0.01]", "end = [0.25, 0.01, 0.01]").replace(
+        "[[reinforcement.bars]]", "[reinforcement]\nsegment = 0.1\n\n[[reinforcement.bars]]")
+    err = _bad(tmp_path, capsys, text)
+    assert "reinforcement.bars.0 leaves the body near (0.25, 0.01, 0.01) m" in err, err
+
+
+def test_a_restart_needs_the_same_reinforcement(tmp_path, capsys):
+    """A checkpoint without bars for a case with them, with bars for a case without, or with other bars: one line,
+    exit status 2."""
+    plain, rc = tmp_path / "plain.toml", tmp_path / "rc.toml"
+    plain.write_text(FE_CASE)
+    rc.write_text(FE_RC_CASE)
+    assert main(["run", str(plain), "--out", str(tmp_path / "p"), "--quiet"]) == 0
+    assert main(["run", str(rc), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    capsys.readouterr()
+    for case, ck, message in ((rc, "p", "the checkpoint holds no reinforcement"),
+                              (plain, "r", "the checkpoint holds reinforcement, the case has no [reinforcement]")):
+        rc_ = main(["run", str(case), "--out", str(tmp_path / "x"), "--quiet", "--restart",
+                    str(tmp_path / ck / "checkpoint.npz"), "--set", "run.duration=8e-5"])
+        err = capsys.readouterr().err
+        assert rc_ == 2 and message in err and "Traceback" not in err, err
+    other = tmp_path / "other.toml"
+    other.write_text(FE_RC_CASE.replace("diameter = 0.006", "diameter = 0.008"))
+    rc_ = main(["run", str(other), "--out", str(tmp_path / "y"), "--quiet", "--restart",
+                str(tmp_path / "r" / "checkpoint.npz"), "--set", "run.duration=8e-5"])
+    err = capsys.readouterr().err
+    assert rc_ == 2 and "differs from the case's" in err, err

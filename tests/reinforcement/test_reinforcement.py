@@ -117,22 +117,29 @@ def test_segment_kernel_is_objective_and_balanced():
     assert_allclose(f[0] @ q[:, 0], STEEL.young * 1e-4 * 0.001, rtol=1e-9)   # tension pulls a towards b
 
 
-def test_pull_out_capacity_is_bond_strength_times_bar_surface(block):
-    """Closed form: a bar pulled out of concrete held in place resists tau_max pi d L (the bond areas share the
-    bar's surface), and the bond dissipates that force times the slip."""
+def test_pull_out_follows_the_model_code_curve(block):
+    """Closed form: a bar pulled out of concrete held in place resists tau(s) pi d L (the bond areas share the
+    bar's surface): tau_max = 2.5 sqrt(38) MPa on the plateau (s_1 = 1 mm .. s_2 = 2 mm), 0.4 tau_max past
+    s_3 = 0.6 d = 4.8 mm, and halfway down the descending branch at (s_2 + s_3) / 2."""
     x, r, bar = block
     rb = Reinforcement([bar], STEEL, BondParams(), compressive_strength=38e6, spheres=_host(x, r))
     m = _host(x, r).mass
     dt = 0.5 * 2.0 / math.sqrt(rb.stiffness_bound(m, None))
     f = np.zeros_like(x)
-    v = 0.2
-    n = int(1.5e-3 / v / dt)                            # 1.5 mm: past s_1 = 0.6 mm
-    _pull(rb, n, dt, v, x, f)
+    v = 0.5
     capacity = rb.tau_max * math.pi * bar.diameter * bar.length
-    assert_allclose(rb.tau_max, 2.0e6 * math.sqrt(38.0))        # Model Code 2010 default from f_c = 38 MPa
-    assert_allclose(f[:, 0].sum(), capacity, rtol=1e-9)         # every bond slips: the spheres get the capacity
+    assert_allclose(rb.tau_max, 2.5e6 * math.sqrt(38.0))        # Model Code 2010 default from f_c = 38 MPa
     assert_allclose(rb.bond_cap.sum(), capacity, rtol=1e-12)
-    assert len(rb.bond_sphere) > 300 and not rb.bond_state.any()
+    assert len(rb.bond_sphere) > 300
+    done = 0.0
+    # on the falling branch the far end has slipped less than the pulled one (the bar's stretch, 0.04 mm): 0.5 %;
+    # on the plateau the bar's lateral play opens the bonds a little (1 - u_r / h_r): 1e-4
+    for slip, ratio, tol in ((1.5e-3, 1.0, 1e-3), (3.4e-3, 0.7, 0.01), (5.5e-3, 0.4, 1e-3)):
+        n = int(round((slip - done) / v / dt))
+        _pull(rb, n, dt, v, x, f)
+        done += n * v * dt
+        assert_allclose(f[:, 0].sum(), ratio * capacity, rtol=tol)      # the spheres take what the bar pulls
+    assert not rb.bond_state.any()
     assert rb.slip_work > 0.0
 
 
@@ -155,6 +162,37 @@ def test_embedded_bar_follows_a_linear_field_exactly():
     assert_allclose(rb.seg_stress, STEEL.young * strain, rtol=2e-4)     # small strain: the length's, not e.A e
     assert_allclose(f.sum(axis=0), 0.0, atol=1e-9 * np.abs(f).max())
     assert_allclose(rb.fe_mass(mesh.n_nodes).sum(), STEEL.density * bar.area * bar.length, rtol=1e-12)
+
+
+def test_embedded_forces_are_the_gradient_of_the_steel_energy():
+    """The forces on the FE nodes of an embedded bar are -dE/du of its elastic energy (finite differences at random
+    nodes and components): the shape functions carry the force to the right nodes in the right shares."""
+    from femdem.fem import box_mesh
+
+    mesh = box_mesh((0.0, 0.0, 0.0), (0.06, 0.04, 0.04), 0.01)
+    bar = Bar((0.003, 0.011, 0.017), (0.057, 0.029, 0.023), 0.006)
+    rb = Reinforcement([bar], STEEL, BondParams(), compressive_strength=38e6, mesh=mesh)
+    rng = np.random.default_rng(5)
+    u = rng.normal(0.0, 1e-6, mesh.node_x.shape)            # elastic: stresses well below f_y
+
+    def energy(uu):
+        rb.seg_eps_p[:] = rb.seg_q[:] = 0.0
+        rb.forces(fe_u=uu, fe_f=np.zeros_like(uu))
+        return rb.steel_energy()
+
+    f = np.zeros_like(u)
+    energy(u)
+    rb.forces(fe_u=u, fe_f=f)
+    touched = np.unique(rb.emb_nodes)
+    h = 1e-11
+    for node in rng.choice(touched, 12, replace=False):
+        for c in range(3):
+            up, dn = u.copy(), u.copy()
+            up[node, c] += h
+            dn[node, c] -= h
+            grad = (energy(up) - energy(dn)) / (2 * h)
+            assert_allclose(f[node, c], -grad, rtol=1e-4, atol=1e-6 * np.abs(f).max())
+    assert np.abs(f).max() > 0.0
 
 
 def test_free_bar_and_spheres_conserve_momentum_and_energy(block):
@@ -236,6 +274,44 @@ def test_stable_step_bound_holds(block):
     assert bound <= 4.0 * lam                                        # and not far above it (1.7 x here)
 
 
+@pytest.mark.parametrize("element", ["hex8", "tet4"])
+def test_fe_step_with_embedded_bars_is_stable(element):
+    """The FE step with the bars (`femdem.case.builder._fe_step_with_rebar`: element bound + the bars' largest
+    row) is below 2 / sqrt(lambda_max(M^-1 (K + K_r))) of the assembled system (lumped masses with the steel)."""
+    import scipy.linalg as sl
+
+    from femdem import fem
+    from femdem.case.builder import _fe_step_with_rebar
+
+    etype = fem.ElementType.HEX8 if element == "hex8" else fem.ElementType.TET4
+    mesh = fem.box_mesh((0.0, 0.0, 0.0), (0.08, 0.02, 0.02), 0.01, elem_type=etype)
+    model = fem.build_model(mesh, fem.LinearElastic(34e9, 0.2, 2400.0))
+    rb = Reinforcement([Bar((0.0, 0.01, 0.01), (0.08, 0.01, 0.01), 0.008)], STEEL, BondParams(),
+                       compressive_strength=38e6, mesh=mesh)
+    mass = np.repeat(model.node_mass + rb.fe_mass(mesh.n_nodes), 3)
+    K = fem.stiffness_matrix(model).toarray()
+    n = 3 * mesh.n_nodes
+    h = 1e-9
+    Kr = np.zeros((n, n))
+    for d in range(n):
+        u = np.zeros(n)
+        u[d] = h
+        f = np.zeros((mesh.n_nodes, 3))
+        rb.forces(fe_u=u.reshape(-1, 3), fe_f=f)
+        Kr[:, d] = -f.ravel() / h
+    lam = sl.eigvalsh((K + 0.5 * (Kr + Kr.T)) / np.sqrt(np.outer(mass, mass))).max()
+    dt_fe = fem.critical_time_step(replace_mass(model, mass[::3]))
+    dt = _fe_step_with_rebar(dt_fe, rb.stiffness_rows(None, mass[::3]))
+    assert dt <= 2.0 / math.sqrt(lam)
+    assert dt < fem.critical_time_step(model)                  # the bars do stiffen it
+
+
+def replace_mass(model, mass):
+    from dataclasses import replace
+
+    return replace(model, node_mass=mass)
+
+
 def test_layers_and_bad_bars():
     bars = layer_bars((0, 0, 0), (1.0, 0.5, 0.2), direction="x", normal="z", value=0.03, spacing=0.1, diameter=0.01,
                       cover=0.03)
@@ -283,3 +359,51 @@ def test_bond_opening_gap_and_broken_bond():
     assert_allclose(fz, kn * 1e-6, rtol=1e-9)                                     # pushed back by the bar
     fx = at(-1e-6, dx=0.011)[0]                                                   # slides along the bar
     assert_allclose(-fx, math.tan(P.contact_friction_angle) * kn * 1e-6, rtol=1e-9)
+
+
+def test_a_damaged_bond_stores_its_secant_energy_and_books_what_it_dissipated():
+    """Radial opening to 1.5 u_el (softening), back to 0.2 u_el: the stored energy is the secant's, 1/2 F u; the
+    softening dissipated the area under the envelope to 1.5 u_el less the secant triangle there (closed forms)."""
+    x = np.array([[0.005, 0.0, 0.0025]])
+    rb = Reinforcement([Bar((0.0, 0.0, 0.0), (0.01, 0.0, 0.0), 0.002)], STEEL, BondParams(),
+                       compressive_strength=38e6, spheres=_host(x, np.array([1e-3])), segment=0.01, unbonded=True)
+    kn, T, z = rb.bond_kn[0], rb.bond_ft[0], P.softening
+    u_el, u_r = T / kn, T / kn * (1 + z)
+    f = np.zeros_like(x)
+    for u in np.linspace(0.0, 1.5 * u_el, 50):
+        rb.forces(x + [[0.0, 0.0, u]], f)
+    env = T * (u_r - 1.5 * u_el) / (u_r - u_el)                  # the envelope's force at the largest opening
+    rb.forces(x + [[0.0, 0.0, 0.2 * u_el]], f)
+    secant = env / (1.5 * u_el)
+    assert_allclose(rb.bond_energy(x + [[0.0, 0.0, 0.2 * u_el]]), 0.5 * secant * (0.2 * u_el) ** 2, rtol=1e-6)
+    area = 0.5 * T * u_el + 0.5 * (T + env) * 0.5 * u_el
+    assert_allclose(rb.damage_work(), area - 0.5 * env * 1.5 * u_el, rtol=1e-9)
+
+
+@pytest.mark.parametrize("element", ["hex8", "tet4"])
+def test_reinforced_prism_in_uniaxial_stress_is_a_patch_test(element):
+    """A concrete prism with a bar along its whole length, under the uniform field of uniaxial stress
+    (u = eps (x, -nu y, -nu z)): the bar's force E_s A_s eps is the same in every segment, so at the interior
+    nodes its forces cancel and the FE internal forces vanish too (patch test); the end face carries
+    (E_c A + E_s A_s) eps, the embedded section's stiffness (the concrete under the bar is not removed)."""
+    from femdem import fem
+
+    etype = fem.ElementType.HEX8 if element == "hex8" else fem.ElementType.TET4
+    mesh = fem.box_mesh((0.0, 0.0, 0.0), (0.2, 0.04, 0.04), 0.01, elem_type=etype)
+    concrete = fem.LinearElastic(34e9, 0.2, 2400.0)
+    model = fem.build_model(mesh, concrete)
+    bar = Bar((0.0, 0.013, 0.017), (0.2, 0.013, 0.017), 0.008)
+    rb = Reinforcement([bar], STEEL, BondParams(), compressive_strength=38e6, mesh=mesh)
+    eps = 1e-4
+    x = mesh.node_x
+    u = eps * np.column_stack([x[:, 0], -0.2 * x[:, 1], -0.2 * x[:, 2]])
+    f = np.zeros_like(u)
+    fem.fe_internal_force(model, u, f)
+    f = -f                                     # internal force -> force on the nodes
+    rb.forces(fe_u=u, fe_f=f)
+    end = np.isclose(x[:, 0], 0.2)
+    inner = ~end & ~np.isclose(x[:, 0], 0.0)
+    scale = 34e9 * 0.04 * 0.04 * eps
+    assert np.abs(f[inner]).max() < 1e-9 * scale
+    resultant = -f[end, 0].sum()               # what the face must be pulled with
+    assert_allclose(resultant, (34e9 * 0.04**2 + STEEL.young * bar.area) * eps, rtol=1e-9)

@@ -132,6 +132,9 @@ def dem_packing(loaded: LoadedCase):
 def build(loaded: LoadedCase, checkpoint: dict | None = None) -> Built:
     """The parts of a case and the global time step (see module docstring)."""
     case = loaded.case
+    if checkpoint is not None and case.reinforcement is None and "rebar/geometry" in checkpoint:
+        raise InputError(f"{loaded.path}: the checkpoint holds reinforcement, the case has no [reinforcement]: "
+                         "restart it with the case that wrote it")
     if case.coupling is not None:
         return _build_coupled(loaded, checkpoint)
     if case.dem is not None:
@@ -206,7 +209,7 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
         bars = _bars(loaded, *bounds)
         if checkpoint is None:      # the spheres inside the bars go; those left keep the density of the packing
             full = float(np.sum(r**3))
-            x, r = _without_spheres_in_bars(bars, x, r)
+            x, r = _without_spheres_in_bars(loaded, bars, x, r)
             volume *= float(np.sum(r**3)) / full
     model = build_model(x, r, params, density=de_density(density, r, volume))
     solver = DEMSolver(model, dt_safety=case.run.dt_safety, damping=dem.damping, contacts=dem.contacts,
@@ -288,6 +291,7 @@ def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
     dt = _check_dt(loaded, dt_crit)
     part = FEPart(model, state, held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
     part.rebar = rebar
+    part.dt_critical = dt_crit
     part.monitors = _monitors(loaded, fe_mesh=mesh)
     if checkpoint is None:
         state.node_v[:] = np.array(spec.initial_velocity)
@@ -358,7 +362,7 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
     if case.reinforcement is not None:     # the spheres inside the bars go (the density is the full packing's)
         bounds = _body_bounds(loaded, checkpoint, mesh=mesh)
         bars = _bars(loaded, *bounds)
-        x_de, r_de = _without_spheres_in_bars(bars, x, r)
+        x_de, r_de = _without_spheres_in_bars(loaded, bars, x, r)
     try:
         br = bridging_domain(region, mesh, x_de, r_de, cs.layers, floor=cs.floor)
     except InputError as exc:
@@ -396,10 +400,11 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
           "relaxation_profile": cs.relaxation_profile}
     try:
         model = couple(fe, dm, br, safety=case.run.dt_safety, **kw)
-        dt_crit = min(model.dt_fe, model.dt_de)
+        dt_fe, dt_de = model.dt_fe, model.dt_de
         if rebar is not None:
             rows = rebar.rebar.stiffness_rows(dm.particle_mass, fe.node_mass)
-            dt_crit = min(_fe_step_with_rebar(model.dt_fe, rows), _de_step_with_rebar(dm, rows))
+            dt_fe, dt_de = _fe_step_with_rebar(dt_fe, rows), _de_step_with_rebar(dm, rows)
+        dt_crit = min(dt_fe, dt_de)
         if drv is not None:
             # unweighted masses: the weighted spheres of the overlap are tied to the FE field
             dt_crit = min(dt_crit, drv.imp.stable_step(dm.particle_radius, dm.particle_mass / br.particle_weight))
@@ -421,6 +426,7 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
     dem_part.particle_alpha = br.particle_alpha
     fe_part = FEPart(fe, sol.fe_state, fe_held, dt=dt, energy_growth=case.run.energy_growth, write=case.output.fe)
     fe_part.work = sol.fe_work
+    fe_part.dt_critical, sol.dem.dt_critical = dt_fe, dt_de      # with the bars' springs
     ft = cs.tensile_strength if cs.tensile_strength is not None else _tensile_strength(loaded)
     part = CoupledPart(sol, dem_part, fe_part, impactor=drv, gravity=case.run.gravity,
                        tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume),
@@ -505,20 +511,25 @@ def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, 
     fc = spec.compressive_strength or _calibrated(loaded, "compressive_strength", TARGET_COMPRESSIVE_STRENGTH)
     try:
         steel = SteelParams(**spec.steel.model_dump())
-        bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, rib_height=spec.bond.rib_height,
-                          gamma=spec.bond.gamma)
+        bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, plateau_slip=spec.bond.plateau_slip,
+                          rib_spacing=spec.bond.rib_spacing, rib_height=spec.bond.rib_height, gamma=spec.bond.gamma)
         rebar = Reinforcement(bars, steel, bond, compressive_strength=fc, segment=spec.segment, spheres=spheres,
                               mesh=mesh, gravity=loaded.case.run.gravity)
     except InputError as exc:
         raise InputError(f"{loaded.path}: {exc}") from None
-    return RebarDriver(rebar, bounds)
+    if loaded.case.dem is not None:
+        rebar.damping = loaded.case.dem.damping      # the free nodes move with the spheres
+    return RebarDriver(rebar, bounds, source=str(loaded.path))
 
 
-def _without_spheres_in_bars(bars, x, r):
+def _without_spheres_in_bars(loaded: LoadedCase, bars, x, r):
     """(x, r) less the spheres whose centre lies inside a bar."""
     from femdem.reinforcement import spheres_in_bars
 
     keep = ~spheres_in_bars(bars, x)
+    if keep.sum() < 2:
+        raise InputError(f"{loaded.path}: reinforcement: the bars take the place of {int((~keep).sum())} of the "
+                         f"{len(x)} spheres, leaving {int(keep.sum())} (are the bar diameters in metres?)")
     return np.ascontiguousarray(x[keep]), np.ascontiguousarray(r[keep])
 
 

@@ -270,8 +270,9 @@ class Steel(Section):
 
     young: float = F(200e9, unit="Pa", doc="Young's modulus E_s", gt=0)
     yield_strength: float = F(500e6, unit="Pa", doc="yield stress f_y", gt=0)
-    hardening: float = F(2e9, unit="Pa", doc="plastic tangent modulus H", ge=0)
-    rupture_strain: float = F(0.075, doc="total strain at rupture (tension)", gt=0)
+    hardening: float = F(2e9, unit="Pa", doc="plastic tangent modulus H (less than `young`)", ge=0)
+    rupture_strain: float = F(0.075, doc="total strain at rupture in tension (more than the yield strain "
+                              "`yield_strength` / `young`)", gt=0)
     density: float = F(7850.0, unit="kg/m^3", doc="density", gt=0)
 
 
@@ -279,9 +280,13 @@ class Bond(Section):
     """Steel-concrete bond `[reinforcement.bond]` between a bar and the DE spheres around it
     (docs/reinforcement.md); in the FE region the bars are embedded (perfect bond)."""
 
-    strength: float | None = F(None, unit="Pa", doc="bond strength tau_max (default: 2.0 sqrt(f_c / 1 MPa) MPa, "
-                               "fib Model Code 2010, ribbed bars, unconfined, good bond)", gt=0)
-    slip: float = F(0.6e-3, unit="m", doc="slip at tau_max (sets the bond stiffness)", gt=0)
+    strength: float | None = F(None, unit="Pa", doc="bond strength tau_max (default: 2.5 sqrt(f_c / 1 MPa) MPa, "
+                               "fib Model Code 2010 Table 6.1-1, ribbed bars, pull-out failure, good bond)", gt=0)
+    slip: float = F(1.0e-3, unit="m", doc="slip s_1 at tau_max (sets the bond stiffness tau_max / s_1)", gt=0)
+    plateau_slip: float = F(2.0e-3, unit="m", doc="slip s_2 where the plateau at tau_max ends (at least `slip`)",
+                            gt=0)
+    rib_spacing: float = F(0.6, doc="clear rib spacing relative to the bar diameter: the slip s_3 where the bond "
+                           "stress has fallen to 0.4 tau_max", gt=0)
     rib_height: float = F(0.07, doc="the ribs' height relative to the bar diameter: the bond holds less as the "
                           "concrete moves off the bar and is lost at that gap", gt=0)
     gamma: float | None = F(None, doc="a sphere is bonded when its centre lies within gamma (bar radius + sphere "

@@ -15,6 +15,8 @@ import numpy as np
 from femdem.errors import InputError
 
 AXES = {"x": 0, "y": 1, "z": 2}
+#: more segments than this is a mistake (a segment length in the wrong unit), not a model
+MAX_SEGMENTS = 2_000_000
 
 
 @dataclass(frozen=True)
@@ -51,6 +53,9 @@ def layer_bars(lo, hi, *, direction: str, normal: str, value: float, spacing: fl
     d, n = AXES[direction], AXES[normal]
     if d == n:
         raise InputError(f"{name}: direction and normal are both {direction}")
+    if spacing < diameter:
+        raise InputError(f"{name}: spacing = {spacing:g} m is less than the diameter {diameter:g} m (the bars would "
+                         "overlap)")
     c = 3 - d - n
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     if not lo[n] < value < hi[n]:
@@ -80,6 +85,10 @@ def divide(bars: list[Bar], segment: float | None) -> tuple[np.ndarray, np.ndarr
     """
     xs, segs, seg_bar, node_bar = [], [], [], []
     first = 0
+    total = sum(b.length / (b.diameter if segment is None else segment) for b in bars)
+    if total > MAX_SEGMENTS:
+        raise InputError(f"reinforcement.segment = {segment:g} m cuts the bars into {total:.3g} segments (more than "
+                         f"{MAX_SEGMENTS:.0e}): give a longer segment (default: each bar's diameter)")
     for k, bar in enumerate(bars):
         target = bar.diameter if segment is None else segment
         count = max(1, int(math.ceil(bar.length / target - 1e-9)))

@@ -30,7 +30,7 @@ from numba import njit
 
 from femdem.errors import InputError
 from femdem.reinforcement.bars import Bar, divide, point_segment_distance
-from femdem.reinforcement.bond import BROKEN, BondParams, bond_energy, bond_forces
+from femdem.reinforcement.bond import BROKEN, BondParams, bond_energy, bond_forces, radial_damage_work
 from femdem.reinforcement.steel import SteelParams, segment_forces
 
 
@@ -102,8 +102,11 @@ class Reinforcement:
         self.bond_state = np.zeros(len(self.bond_sphere), np.int8)
         self.bond_slip = np.zeros(len(self.bond_sphere))
         self.bond_kappa = np.zeros(len(self.bond_sphere))
+        self.bond_slip_sum = np.zeros(len(self.bond_sphere))
         self.plastic_work = 0.0
         self.slip_work = 0.0
+        self.rupture_energy = 0.0
+        self.damping = 0.0                         # Cundall local damping of the free nodes (the DE region's)
 
     # --- set-up --------------------------------------------------------------------------------------
     def _embed(self, mesh) -> None:
@@ -130,7 +133,6 @@ class Reinforcement:
     def _bond_spheres(self, spheres: SphereHost | None, unbonded: bool) -> None:
         free_node = ~self.embedded
         seg_free = free_node[self.seg_nodes].any(axis=1)      # a segment with a free node is bonded
-        both_free = free_node[self.seg_nodes].all(axis=1)
         rows = []
         self.zeta = spheres.softening if spheres is not None else 1.0
         self.tan_c = math.tan(spheres.contact_friction_angle) if spheres is not None else 0.0
@@ -165,14 +167,8 @@ class Reinforcement:
         else:
             self.bond_sphere, self.bond_seg = np.zeros(0, np.int64), np.zeros(0, np.int64)
             self.bond_s, self.bond_area = np.zeros(0), np.zeros(0)
-        lonely = both_free & ~np.isin(np.arange(len(self.seg_nodes)), self.bond_seg)
-        if lonely.any() and not unbonded:
-            sg = int(np.flatnonzero(lonely)[0])
-            p = self.node_x0[self.seg_nodes[sg]].mean(axis=0)
-            where = ", ".join(f"{c:.4g}" for c in p)
-            near = "in no FE element and near no sphere" if spheres is not None else "in no FE element"
-            raise InputError(f"{self.bars[self.seg_bar[sg]].name} leaves the body near ({where}) m (its segment "
-                             f"there lies {near})")
+        if not unbonded:
+            self._check_inside(spheres, gamma)
         if len(self.bond_sphere):
             p = self.node_x0[self.seg_nodes[self.bond_seg]]
             point = (1.0 - self.bond_s)[:, None] * p[:, 0] + self.bond_s[:, None] * p[:, 1]
@@ -184,9 +180,33 @@ class Reinforcement:
             self.bond_ft = spheres.tensile_strength * A
             diameter = np.array([b.diameter for b in self.bars])[self.seg_bar[self.bond_seg]]
             self.bond_gap = self.bond.rib_height * diameter
+            self.bond_s3 = np.array([self.bond.residual_slip(d) for d in diameter])
         else:
             self.bond_d0 = np.zeros((0, 3))
-            self.bond_kt = self.bond_kn = self.bond_cap = self.bond_ft = self.bond_gap = np.zeros(0)
+            self.bond_kt = self.bond_kn = self.bond_cap = self.bond_ft = self.bond_gap = self.bond_s3 = np.zeros(0)
+
+    def _check_inside(self, spheres: SphereHost | None, gamma: float) -> None:
+        """Every free node must lie near a sphere it can be bonded to: else the bar leaves the body there."""
+        free = self.free_ids
+        if not len(free):
+            return
+        if spheres is not None and spheres.bondable.any():
+            from scipy.spatial import cKDTree
+
+            centres = spheres.x0[spheres.bondable]
+            dist, _ = cKDTree(centres).query(self.node_x0[free])
+            reach = gamma * (0.5 * np.array([b.diameter for b in self.bars])[self.node_bar[free]]
+                             + spheres.radius[spheres.bondable].max())
+            out = dist > reach
+        else:
+            out = np.ones(len(free), bool)
+        if out.any():
+            i = int(free[np.flatnonzero(out)[0]])
+            where = ", ".join(f"{c:.4g}" for c in self.node_x0[i])
+            near = (" and no sphere centre lies within gamma (bar radius + sphere radius) of it"
+                    if spheres is not None else "")
+            raise InputError(f"{self.bars[self.node_bar[i]].name} leaves the body near ({where}) m (no FE element "
+                             f"holds it there{near})")
 
     # --- what the regions need -----------------------------------------------------------------------
     def fe_mass(self, n_fe_nodes: int) -> np.ndarray:
@@ -247,24 +267,26 @@ class Reinforcement:
         if self.gravity.any():
             f = self.free_ids
             self.node_f[f] = self.node_mass[f, None] * self.gravity[None, :]
-        st = self.steel
-        self.plastic_work += segment_forces(self.seg_nodes, self.seg_l0, self.seg_area, st.young, st.yield_strength,
-                                            st.hardening, st.rupture_strain, self.node_x, self.seg_state,
-                                            self.seg_eps_p, self.seg_q, self.seg_stress, self.node_f)
+        st, bd = self.steel, self.bond
+        plastic, released = segment_forces(self.seg_nodes, self.seg_l0, self.seg_area, st.young, st.yield_strength,
+                                           st.hardening, st.rupture_strain, self.node_x, self.seg_state,
+                                           self.seg_eps_p, self.seg_q, self.seg_stress, self.node_f)
+        self.plastic_work += plastic
+        self.rupture_energy += released
         if len(self.bond_sphere):
             self.slip_work += bond_forces(self.bond_sphere, self.bond_seg, self.bond_s, self.bond_d0, self.bond_kt,
-                                          self.bond_kn, self.bond_cap, self.bond_ft, self.bond_gap, self.zeta,
-                                          self.tan_c,
-                                          self.seg_nodes,
-                                          self.node_x, sphere_x, self.bond_state, self.bond_slip, self.bond_kappa,
-                                          sphere_f, self.node_f)
+                                          self.bond_kn, self.bond_cap, self.bond_ft, self.bond_gap, self.bond_s3,
+                                          bd.slip, bd.plateau_slip, self.zeta, self.tan_c, self.seg_nodes,
+                                          self.node_x, sphere_x, self.bond_state, self.bond_slip, self.bond_slip_sum,
+                                          self.bond_kappa, sphere_f, self.node_f)
         if len(self.emb_ids):
             _scatter(self.emb_ids, self.emb_nodes, self.emb_N, self.node_f, fe_f)
 
     def advance(self, dt: float) -> None:
         """Central-difference step of the free nodes with the forces of `forces` (the embedded nodes follow the FE
         field: `forces` and `frame` place them)."""
-        _leapfrog(self.free_ids, self.node_mass, self.node_f, self.fixed, self.v_fixed, dt, self.node_v, self.node_x)
+        _leapfrog(self.free_ids, self.node_mass, self.node_f, self.damping, self.fixed, self.v_fixed, dt, self.node_v,
+                  self.node_x)
 
     # --- books ---------------------------------------------------------------------------------------
     def kinetic_energy(self) -> float:
@@ -282,10 +304,18 @@ class Reinforcement:
         return float(0.5 * np.sum(self.seg_stress**2 / self.steel.young * self.seg_area * self.seg_l0))
 
     def bond_energy(self, sphere_x: np.ndarray | None) -> float:
+        """Elastic energy of the bonds [J] (`bond.bond_energy`)."""
         if not len(self.bond_sphere):
             return 0.0
         return float(bond_energy(self.bond_seg, self.bond_s, self.bond_d0, self.bond_sphere, self.bond_kt,
-                                 self.bond_kn, self.seg_nodes, self.node_x, sphere_x, self.bond_state, self.bond_slip))
+                                 self.bond_kn, self.bond_ft, self.zeta, self.seg_nodes, self.node_x, sphere_x,
+                                 self.bond_state, self.bond_slip, self.bond_kappa))
+
+    def damage_work(self) -> float:
+        """Energy dissipated by the bonds' radial softening [J] (`bond.radial_damage_work`)."""
+        if not len(self.bond_sphere):
+            return 0.0
+        return float(radial_damage_work(self.bond_kappa, self.bond_kn, self.bond_ft, self.zeta))
 
     def axial_force(self) -> np.ndarray:
         """(s,) axial force of each segment [N], positive in tension."""
@@ -295,7 +325,8 @@ class Reinforcement:
         yielded = int(np.count_nonzero(self.seg_q > 0.0))
         return {"rebar_kinetic_energy": self.kinetic_energy(), "rebar_elastic_energy": self.steel_energy(),
                 "bond_elastic_energy": self.bond_energy(sphere_x), "rebar_plastic_work": self.plastic_work,
-                "bond_slip_work": self.slip_work,
+                "rebar_rupture_energy": self.rupture_energy, "bond_slip_work": self.slip_work,
+                "bond_damage_work": self.damage_work(),
                 "rebar_max_stress": float(np.max(np.abs(self.seg_stress), initial=0.0)),
                 "rebar_yielded_segments": yielded, "rebar_broken_segments": int(np.count_nonzero(self.seg_state)),
                 "bond_broken": int(np.count_nonzero(self.bond_state == BROKEN))}
@@ -309,7 +340,8 @@ class Reinforcement:
                 "yielded_segments": int(np.count_nonzero(self.seg_q > 0.0)),
                 "broken_segments": int(np.count_nonzero(self.seg_state)),
                 "broken_bonds": int(np.count_nonzero(self.bond_state == BROKEN)),
-                "plastic_work": self.plastic_work, "slip_work": self.slip_work}
+                "plastic_work": self.plastic_work, "rupture_energy": self.rupture_energy, "slip_work": self.slip_work,
+                "damage_work": self.damage_work()}
 
     def describe(self) -> str:
         return (f"reinforcement: {len(self.bars)} bars, {len(self.seg_nodes)} segments, {len(self.emb_ids)} of "
@@ -330,20 +362,33 @@ class Reinforcement:
                  "broken": [self.seg_state.astype(np.float64)]})
 
     _STATE = ("node_x", "node_v", "seg_state", "seg_eps_p", "seg_q", "seg_stress", "bond_state", "bond_slip",
-              "bond_kappa")
+              "bond_kappa", "bond_slip_sum")
+
+    def _geometry(self) -> np.ndarray:
+        """What the checkpoint must agree with: the bar nodes, the bonded spheres and the laws' parameters."""
+        st, bd = self.steel, self.bond
+        params = [st.young, st.yield_strength, st.hardening, st.rupture_strain, st.density, self.tau_max, bd.slip,
+                  bd.plateau_slip, bd.rib_spacing, bd.rib_height, len(self.bond_sphere)]
+        return np.concatenate([self.node_x0.ravel(), self.bond_sphere.astype(float), params])
 
     def state_arrays(self) -> dict:
         out = {f"rebar/{k}": getattr(self, k) for k in self._STATE}
-        out["rebar/work"] = np.array([self.plastic_work, self.slip_work])
+        out["rebar/work"] = np.array([self.plastic_work, self.slip_work, self.rupture_energy])
+        out["rebar/geometry"] = self._geometry()
         return out
 
-    def restore(self, arrays: dict) -> None:
+    def restore(self, arrays: dict, source: str = "checkpoint") -> None:
+        if "rebar/geometry" not in arrays:
+            raise InputError(f"{source}: the checkpoint holds no reinforcement, the case has [reinforcement]: restart "
+                             "it with the case that wrote it")
+        g = arrays["rebar/geometry"]
+        if g.shape != self._geometry().shape or not np.array_equal(g, self._geometry()):
+            raise InputError(f"{source}: the checkpoint's reinforcement (bars, bonds, steel or bond law) differs from "
+                             "the case's: restart it with the case that wrote it")
         for k in self._STATE:
             a = arrays[f"rebar/{k}"]
-            if a.shape != getattr(self, k).shape:
-                raise InputError(f"checkpoint: rebar/{k} has shape {a.shape}, the case gives {getattr(self, k).shape}")
             setattr(self, k, np.ascontiguousarray(a.astype(getattr(self, k).dtype, copy=True)))
-        self.plastic_work, self.slip_work = (float(w) for w in arrays["rebar/work"])
+        self.plastic_work, self.slip_work, self.rupture_energy = (float(w) for w in arrays["rebar/work"])
 
 
 @njit(cache=True)
@@ -370,13 +415,20 @@ def _scatter(ids, elem_nodes, N, node_f, fe_f):
 
 
 @njit(cache=True)
-def _leapfrog(ids, mass, force, fixed, v_fixed, dt, v, x):
-    """v += dt f / m (held components: v = v_fixed), x += dt v, for the nodes `ids`."""
+def _leapfrog(ids, mass, force, damping, fixed, v_fixed, dt, v, x):
+    """v += dt f / m (held components: v = v_fixed), x += dt v, for the nodes `ids`; Cundall's local damping
+    f (1 - d sign(f v)) as for the spheres (`femdem.dem.integrate`)."""
     for k in range(ids.shape[0]):
         i = ids[k]
         for c in range(3):
+            f = force[i, c]
+            if damping > 0.0:
+                if f * v[i, c] > 0.0:
+                    f *= 1.0 - damping
+                elif f * v[i, c] < 0.0:
+                    f *= 1.0 + damping
             if fixed[i, c]:
                 v[i, c] = v_fixed[i, c]
             else:
-                v[i, c] += dt * force[i, c] / mass[i]
+                v[i, c] += dt * f / mass[i]
             x[i, c] += dt * v[i, c]

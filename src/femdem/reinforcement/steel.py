@@ -49,7 +49,7 @@ class SteelParams:
             raise InputError(f"reinforcement.steel.hardening = {self.hardening:g}: must be in [0, young)")
         if self.rupture_strain <= self.yield_strength / self.young:
             raise InputError(f"reinforcement.steel.rupture_strain = {self.rupture_strain:g}: must exceed the yield "
-                             f"strain {self.yield_strength / self.young:.4g}")
+                             f"strain yield_strength / young = {self.yield_strength / self.young:.4g}")
 
     @property
     def wave_speed(self) -> float:
@@ -60,13 +60,15 @@ class SteelParams:
 @njit(cache=True)
 def segment_forces(seg_nodes, seg_l0, seg_area, E, fy, H, eps_u, node_x,
                    seg_state, seg_eps_p, seg_q, seg_stress, node_f):
-    """Axial forces of every segment, added to `node_f`; returns the plastic work of this step [J].
+    """Axial forces of every segment, added to `node_f`; returns (the plastic work of this step, the elastic
+    energy released by the segments that broke in it) [J].
 
     seg_nodes : (s, 2) int64; seg_l0, seg_area : (s,) [m], [m^2]; E, fy, H, eps_u : the steel law (scalars);
     node_x : (n, 3) bar node positions [m]. Updated: seg_state (s,) int8, seg_eps_p, seg_q (s,) [-],
     seg_stress (s,) [Pa]. node_f : (n, 3) [N], added to.
     """
     work = 0.0
+    released = 0.0
     for s in range(seg_nodes.shape[0]):
         if seg_state[s] == BROKEN:
             seg_stress[s] = 0.0
@@ -80,6 +82,7 @@ def segment_forces(seg_nodes, seg_l0, seg_area, E, fy, H, eps_u, node_x,
         eps = length / seg_l0[s] - 1.0
         if eps >= eps_u:
             seg_state[s] = BROKEN
+            released += 0.5 * seg_stress[s] ** 2 / E * seg_area[s] * seg_l0[s]
             seg_stress[s] = 0.0
             continue
         sig = E * (eps - seg_eps_p[s])
@@ -99,4 +102,4 @@ def segment_forces(seg_nodes, seg_l0, seg_area, E, fy, H, eps_u, node_x,
         node_f[b, 0] -= fa * d0
         node_f[b, 1] -= fa * d1
         node_f[b, 2] -= fa * d2
-    return work
+    return work, released

@@ -67,8 +67,7 @@ class CoupledPart:
 
     @property
     def dt_critical(self) -> float:
-        m = self.solver.model
-        return min(m.dt_fe, m.dt_de)
+        return min(self.fe_part.dt_critical, self.dem_part.dt_critical)
 
     @property
     def time(self) -> float:

@@ -170,8 +170,9 @@ class RebarDriver:
     """The reinforcement of a run (`femdem.reinforcement.Reinforcement`) for the parts: its ParaView series
     ``rebar``, history columns, checkpoint arrays and summary."""
 
-    def __init__(self, rebar, bounds):
+    def __init__(self, rebar, bounds, source: str = "checkpoint"):
         self.rebar = rebar
+        self.source = source
         self.bounds = np.asarray(bounds, float)     # (2, 3) the body's box that laid out the layers
         self._series = None
 
@@ -198,7 +199,7 @@ class RebarDriver:
         return {**self.rebar.state_arrays(), "rebar/body_bounds": self.bounds}
 
     def restore(self, arrays: dict) -> None:
-        self.rebar.restore(arrays)
+        self.rebar.restore(arrays, self.source)
 
     def summary(self) -> dict:
         return self.rebar.summary()

@@ -1,16 +1,19 @@
-"""``femdem study pullout``: does a bar pulled out of the DE concrete resist tau_max pi d L?
+"""``femdem study pullout``: does a bar pulled out of the DE concrete follow the bond law, tau(s) pi d L?
 
 A prism of bonded spheres (the concrete of the built-in calibration) with a steel bar along its axis, bonded over
 the prism's whole length L (`femdem.reinforcement`); the spheres of the loaded face (centres within one mean
 diameter of x = 0) are held along x, as the bearing plate of a pull-out test holds the concrete; the bar's end at
-x = 0 is pulled out (-x) at a velocity that rises smoothly to `velocity` and is held until the end has slipped
-`slip`. Cundall damping on the spheres keeps the test quasi-static. The pull force is the reaction of the driven
+x = 0 is pulled out (-x) at a velocity that rises smoothly to `velocity` and is held until the end has moved
+`pull`. Cundall damping on the spheres keeps the test quasi-static. The pull force is the reaction of the driven
 end node, F = m a - f (its own forces: segment and bonds), and the slip the end's displacement.
 
-Closed form: once every bond slips, F = tau_max pi d L (the bond areas share the bar's surface), tau_max the
-Model Code 2010 value 2.0 sqrt(f_c / 1 MPa) MPa unless given. Outputs: summary.json (`peak_force`, `capacity`,
-`peak_ratio` = peak / capacity, the slip at the peak, broken bonds), pullout.csv (slip, force), pullout.png (the
-curve beside the closed form), case.toml (the resolved options).
+Closed form: with the bar and the concrete stiff against the bond, every bond slips alike and F(s) = tau(s) pi d L
+(the bond areas share the bar's surface): the secant rise to tau_max pi d L at s_1, the plateau to s_2, the fall to
+0.4 tau_max pi d L at s_3 (the fib Model Code 2010 pull-out curve, `femdem.reinforcement.bond`), tau_max the
+Model Code value 2.5 sqrt(f_c / 1 MPa) MPa unless given. Outputs: summary.json (`peak_force`, `capacity`,
+`peak_ratio` = peak / capacity, the slip at the peak, `residual_ratio` = the force past s_3 / 0.4 capacity, broken
+bonds), pullout.csv (slip, force), pullout.png (the curve beside the closed form), case.toml (the resolved
+options).
 """
 
 from __future__ import annotations
@@ -21,15 +24,16 @@ from pathlib import Path
 import numpy as np
 
 from femdem.errors import InputError
+from femdem.reinforcement.bond import RESIDUAL
 from femdem.studies.options import with_defaults
 
-DESCRIPTION = "bar pulled out of DE concrete: pull-out force vs the closed form tau_max pi d L"
+DESCRIPTION = "bar pulled out of DE concrete: pull-out curve vs the closed form tau(s) pi d L"
 
 FULL = {"length": 0.04, "width": 0.04, "diameter": 0.008, "radius": 1.0e-3, "spread": 0.25, "seed": 1,
-        "velocity": 1.0, "slip": 1.5e-3, "damping": 0.4, "bond_strength": 0.0, "compressive_strength": 38e6,
-        "samples": 300}
-QUICK = dict(FULL, length=0.024, width=0.016, diameter=0.006, slip=1.0e-3, samples=100)
-HEADLINE = ("peak_ratio", "peak_force", "capacity")
+        "velocity": 2.0, "pull": 6.0e-3, "damping": 0.4, "bond_strength": 0.0, "compressive_strength": 38e6,
+        "samples": 400}
+QUICK = dict(FULL, length=0.024, width=0.016, diameter=0.006, pull=4.5e-3, samples=200)
+HEADLINE = ("peak_ratio", "residual_ratio", "peak_force", "capacity")
 
 
 def add_arguments(parser) -> None:
@@ -38,7 +42,7 @@ def add_arguments(parser) -> None:
 
 def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
     opts = with_defaults(options, QUICK if quick else FULL)
-    for key in ("length", "width", "diameter", "radius", "velocity", "slip", "compressive_strength"):
+    for key in ("length", "width", "diameter", "radius", "velocity", "pull", "compressive_strength"):
         if not opts[key] > 0:
             raise InputError(f"--set {key}={opts[key]:g}: must be > 0")
     if not 0.0 <= opts["damping"] < 1.0:
@@ -72,6 +76,7 @@ def pullout_study(outdir: Path, opts: dict) -> dict:
     bond = BondParams(strength=opts["bond_strength"] or None)
     rebar = Reinforcement([bar], SteelParams(), bond, compressive_strength=opts["compressive_strength"],
                           spheres=host)
+    rebar.damping = opts["damping"]
     sv = DEMSolver(model, damping=opts["damping"], contacts=False)
     sph, bar_rows, _ = rebar.stiffness_rows(model.particle_mass, None)
     links = dem_row_bounds(model.link_pairs, model.link_kn, model.link_ks, model.particle_mass, None,
@@ -82,8 +87,8 @@ def pullout_study(outdir: Path, opts: dict) -> dict:
     sv.fixed[face, 0] = True
     end = 0                                   # the bar node at x = 0
     rebar.fixed[end, 0] = True
-    V, rise = opts["velocity"], 0.1 * opts["slip"] / opts["velocity"]
-    n_steps = int(math.ceil((opts["slip"] / V + 0.5 * rise) / dt))
+    V, rise = opts["velocity"], 0.1 * opts["pull"] / opts["velocity"]
+    n_steps = int(math.ceil((opts["pull"] / V + 0.5 * rise) / dt))
     every = max(1, n_steps // int(opts["samples"]))
     slip, force = [0.0], [0.0]
     with progress_bar(n_steps, "pullout") as progress:
@@ -106,30 +111,38 @@ def pullout_study(outdir: Path, opts: dict) -> dict:
     slip, force = np.array(slip), np.array(force)
     capacity = rebar.tau_max * math.pi * d * L
     i = int(np.argmax(force))
+    s3 = bond.residual_slip(d)
+    past = slip > s3 + 0.1 * (slip.max() - s3) if slip.max() > s3 else np.zeros(len(slip), bool)
+    residual = float(force[past].mean()) if past.any() else float("nan")
     np.savetxt(outdir / "pullout.csv", np.column_stack([slip, force]), delimiter=",", header="slip_m,force_N",
                comments="")
-    _plot(outdir / "pullout.png", slip, force, capacity, rebar.tau_max, d, L, bond.slip)
+    _plot(outdir / "pullout.png", slip, force, capacity, rebar.tau_max, d, L, bond)
     _write_case(outdir / "case.toml", opts)
     return {
         "peak_force": float(force[i]), "capacity": float(capacity), "peak_ratio": float(force[i] / capacity),
-        "slip_at_peak": float(slip[i]), "final_force": float(force[-1]), "bond_strength": rebar.tau_max,
-        "bond_slip": bond.slip, "bonded_length": L, "diameter": d, "spheres": int(model.n_particles),
+        "slip_at_peak": float(slip[i]), "residual_force": residual, "residual_ratio": residual / (RESIDUAL * capacity),
+        "final_force": float(force[-1]), "bond_strength": rebar.tau_max, "bond_slip": bond.slip,
+        "plateau_slip": bond.plateau_slip, "residual_slip": s3, "bonded_length": L, "diameter": d,
+        "spheres": int(model.n_particles),
         "removed_spheres": int((~keep).sum()), "bonds": int(len(rebar.bond_sphere)),
         "broken_bonds": int(np.count_nonzero(rebar.bond_state)), "steps": n_steps, "dt": dt,
         "max_steel_stress": float(np.abs(rebar.seg_stress).max()), "slip_work": rebar.slip_work,
     }
 
 
-def _plot(path, slip, force, capacity, tau, d, L, s1) -> None:
+def _plot(path, slip, force, capacity, tau, d, L, bond) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    s1, s2, s3 = bond.slip, bond.plateau_slip, bond.residual_slip(d)
     fig, ax = plt.subplots(figsize=(6, 4))
     ax.plot(slip * 1e3, force / 1e3, label="femdem: pull at the loaded end")
-    ax.plot([0.0, s1 * 1e3, slip.max() * 1e3], [0.0, capacity / 1e3, capacity / 1e3], "k--",
-            label=rf"$\tau_{{max}} \pi d L$ = {capacity / 1e3:.3g} kN, reached at $s_1$ = {s1 * 1e3:g} mm")
+    law_s = np.array([0.0, s1, s2, s3, max(s3, slip.max())])
+    law_f = capacity * np.array([0.0, 1.0, 1.0, RESIDUAL, RESIDUAL])
+    ax.plot(law_s * 1e3, law_f / 1e3, "k--",
+            label=rf"$\tau(s) \pi d L$, peak {capacity / 1e3:.3g} kN (Model Code 2010 pull-out)")
     ax.set_xlabel("slip of the loaded end [mm]")
     ax.set_ylabel("pull-out force [kN]")
     ax.set_title(f"pull-out: d = {d * 1e3:g} mm, bonded {L * 1e3:g} mm, tau_max = {tau / 1e6:.3g} MPa")
