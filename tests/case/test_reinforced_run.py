@@ -255,15 +255,35 @@ def test_a_restart_needs_the_same_reinforcement(tmp_path, capsys):
     assert main(["run", str(plain), "--out", str(tmp_path / "p"), "--quiet"]) == 0
     assert main(["run", str(rc), "--out", str(tmp_path / "r"), "--quiet"]) == 0
     capsys.readouterr()
-    for case, ck, message in ((rc, "p", "the checkpoint holds no reinforcement"),
-                              (plain, "r", "the checkpoint holds reinforcement, the case has no [reinforcement]")):
+    for case, ck in ((rc, "p"), (plain, "r")):
         rc_ = main(["run", str(case), "--out", str(tmp_path / "x"), "--quiet", "--restart",
                     str(tmp_path / ck / "checkpoint.npz"), "--set", "run.duration=8e-5"])
         err = capsys.readouterr().err
-        assert rc_ == 2 and message in err and "Traceback" not in err, err
+        assert rc_ == 2 and "written for another case (reinforcement differs)" in err and "Traceback" not in err, err
     other = tmp_path / "other.toml"
     other.write_text(FE_RC_CASE.replace("diameter = 0.006", "diameter = 0.008"))
     rc_ = main(["run", str(other), "--out", str(tmp_path / "y"), "--quiet", "--restart",
                 str(tmp_path / "r" / "checkpoint.npz"), "--set", "run.duration=8e-5"])
     err = capsys.readouterr().err
-    assert rc_ == 2 and "differs from the case's" in err, err
+    assert rc_ == 2 and "(reinforcement.bars.0.diameter differs)" in err, err
+
+
+def test_the_checkpoint_guards_the_bars_behind_the_case_text(tmp_path):
+    """The case text is compared first; behind it the bars' own record (nodes, bonded spheres, law parameters)
+    refuses a checkpoint whose bars differ, e.g. when a default changed between versions."""
+    from femdem.case.builder import build
+    from femdem.case.load import load_case
+    from femdem.errors import InputError
+
+    rc = tmp_path / "rc.toml"
+    rc.write_text(FE_RC_CASE)
+    assert main(["run", str(rc), "--out", str(tmp_path / "r"), "--quiet"]) == 0
+    ck = dict(read_checkpoint(tmp_path / "r" / "checkpoint.npz"))
+    build(load_case(rc), checkpoint=ck)                          # the same bars: accepted
+    ck["rebar/geometry"] = ck["rebar/geometry"].copy()
+    ck["rebar/geometry"][-2] *= 1.01                            # another rib height, say
+    with pytest.raises(InputError, match="reinforcement .bars, bonds, steel or bond law. differs"):
+        build(load_case(rc), checkpoint=ck)
+    del ck["rebar/geometry"]
+    with pytest.raises(InputError, match="the checkpoint holds no reinforcement"):
+        build(load_case(rc), checkpoint=ck)

@@ -407,3 +407,67 @@ def test_reinforced_prism_in_uniaxial_stress_is_a_patch_test(element):
     assert np.abs(f[inner]).max() < 1e-9 * scale
     resultant = -f[end, 0].sum()               # what the face must be pulled with
     assert_allclose(resultant, (34e9 * 0.04**2 + STEEL.young * bar.area) * eps, rtol=1e-9)
+
+
+def test_bond_forces_are_the_gradient_of_the_bond_energy():
+    """An elastic bond (no slip limit reached), slipped along a tilted segment: the forces on the sphere and on both
+    bar nodes are -dE/dx of the bond energy (finite differences), the tangent's couple included."""
+    from dataclasses import replace
+
+    x = np.array([[0.004, 0.0, 0.0025]])
+    host = replace(_host(x, np.array([1e-3])), tensile_strength=1e15)      # elastic across the bar too
+    soft = SteelParams(young=1e-3, yield_strength=1e-6, hardening=0.0, rupture_strain=0.5)   # the bond's forces only
+    rb = Reinforcement([Bar((0.0, 0.0, 0.0), (0.008, 0.0, 0.0), 0.002)], soft,
+                       BondParams(strength=1e12, rib_height=100.0), compressive_strength=38e6, spheres=host,
+                       segment=0.008, unbonded=True)
+    xs = x + [[-2e-5, 1e-7, -3e-8]]                      # slipped along the bar, a little across it
+    rb.node_x[1] += [0.0, 0.0, 2e-4]                     # the far node lifted: the segment tilts
+    base = rb.node_x.copy()
+
+    def energy(sx, nx):
+        rb.node_x[:] = nx
+        return rb.bond_energy(sx)
+
+    f = np.zeros_like(xs)
+    rb.node_x[:] = base
+    rb.forces(xs, f)
+    node_f = rb.node_f.copy()
+    h = 1e-10
+    for i in range(3):
+        d = np.zeros((1, 3))
+        d[0, i] = h
+        assert_allclose(f[0, i], -(energy(xs + d, base) - energy(xs - d, base)) / (2 * h), rtol=1e-5,
+                        atol=1e-6 * np.abs(f).max())
+        for n in range(2):
+            dn = np.zeros_like(base)
+            dn[n, i] = h
+            grad = (energy(xs, base + dn) - energy(xs, base - dn)) / (2 * h)
+            assert_allclose(node_f[n, i], -grad, rtol=1e-5, atol=1e-6 * np.abs(node_f).max())
+
+
+def test_an_oblique_pull_out_keeps_its_books(block):
+    """The bar pulled 3 mm out of held concrete along a direction 17 degrees off its axis (0.86 mm across it), with
+    slip, plasticity of the bond and its radial damage: the work of the pull = elastic energies + kinetic energy +
+    slip, plastic, damage and rupture work, to 5e-3 (3.7e-3; the bond law without the tangent's couple lost 19 %
+    here)."""
+    x, r, bar = block
+    rb = Reinforcement([bar], STEEL, BondParams(), compressive_strength=38e6, spheres=_host(x, r))
+    m = _host(x, r).mass
+    dt = 0.5 * 2.0 / math.sqrt(rb.stiffness_bound(m, None))
+    f = np.zeros_like(x)
+    direction = np.array([1.0, 0.0, 0.3]) / np.linalg.norm([1.0, 0.0, 0.3])
+    rb.fixed[-1, :] = True
+    rb.v_fixed[-1] = 0.5 * direction
+    work = 0.0
+    for _ in range(int(3e-3 / 0.5 / dt)):
+        f[:] = 0.0
+        rb.forces(x, f)
+        v_old = rb.node_v[-1].copy()
+        f_end = rb.node_f[-1].copy()
+        rb.advance(dt)
+        pull = rb.node_mass[-1] * (rb.node_v[-1] - v_old) / dt - f_end     # what drives the end node
+        work += dt * pull @ rb.node_v[-1]
+    books = (rb.steel_energy() + rb.bond_energy(x) + rb.kinetic_energy() + rb.slip_work + rb.plastic_work
+             + rb.damage_work() + rb.rupture_energy)
+    assert rb.slip_work > 0.1 * work and rb.bond_slip_sum.max() > 1e-3 and rb.damage_work() > 0.0
+    assert abs(books - work) <= 5e-3 * work          # 3.7e-3 measured (the radial law's direction is not in the couple)

@@ -16,7 +16,8 @@ t = (x_b - x_a) / |x_b - x_a|::
     tau(s) = tau_max (s <= s_2), falling linearly to 0.4 tau_max at s_3, then 0.4 tau_max
              (fib Model Code 2010 Eq. 6.1-1 and Table 6.1-1, pull-out failure, good bond: s_2 = 2 mm, s_3 the clear
              rib spacing; its rising branch tau_max (s/s_1)^0.4 is replaced by the secant k_t = tau_max A_k / s_1)
-    force on the sphere  -(F_t t + F_n);  on the nodes  (1 - s) and s times  +(F_t t + F_n)
+    force on the sphere  -(F_t t + F_n);  on the nodes  (1 - s) and s times  +(F_t t + F_n), and the couple that
+             the energy's dependence on t gives, -/+ (I - t t)(F_t delta - delta_t F_n) / L on b / a
 
 A bond whose opening reaches the rib height h_r has lost the bar (the cover has spalled off): it is broken, and
 from then on acts as the DE law's broken links do, in radial compression only (F_r = k_n min(u_r, 0): the
@@ -116,7 +117,8 @@ def slip_strength(S, s1, s2, s3):
 def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_cap, bond_ft, bond_gap, bond_s3,
                 s1, s2, zeta, tan_c, seg_nodes, node_x, sphere_x, bond_state, bond_slip, bond_slip_sum, bond_kappa,
                 sphere_f, node_f):
-    """Bond forces, added to `sphere_f` and `node_f`; returns the slip work of this step [J].
+    """Bond forces, added to `sphere_f` and `node_f`; returns (the slip work of this step, the elastic energy of the
+    bonds that broke in it) [J].
 
     bond_sphere, bond_seg : (k,) int64; bond_s : (k,) position on the segment in [0, 1]; bond_d0 : (k, 3) [m];
     bond_kt, bond_kn : (k,) [N/m]; bond_cap : (k,) tau_max A_k [N]; bond_ft : (k,) radial tensile limit [N];
@@ -127,35 +129,18 @@ def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_c
     bond_kappa (k,) largest opening [m]. sphere_f (p, 3), node_f (n, 3) [N], added to.
     """
     work = 0.0
+    released = 0.0
     for k in range(bond_sphere.shape[0]):
-        j = bond_sphere[k]
-        a = seg_nodes[bond_seg[k], 0]
-        b = seg_nodes[bond_seg[k], 1]
-        s = bond_s[k]
-        t0 = node_x[b, 0] - node_x[a, 0]
-        t1 = node_x[b, 1] - node_x[a, 1]
-        t2 = node_x[b, 2] - node_x[a, 2]
-        inv = 1.0 / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        t0 *= inv
-        t1 *= inv
-        t2 *= inv
-        r0 = sphere_x[j, 0] - ((1.0 - s) * node_x[a, 0] + s * node_x[b, 0])
-        r1 = sphere_x[j, 1] - ((1.0 - s) * node_x[a, 1] + s * node_x[b, 1])
-        r2 = sphere_x[j, 2] - ((1.0 - s) * node_x[a, 2] + s * node_x[b, 2])
-        e0 = r0 - bond_d0[k, 0]
-        e1 = r1 - bond_d0[k, 1]
-        e2 = r2 - bond_d0[k, 2]
-        et = e0 * t0 + e1 * t1 + e2 * t2
-        n0 = e0 - et * t0
-        n1 = e1 - et * t1
-        n2 = e2 - et * t2
-        # radial opening: delta_n along the sphere's current radial direction (its offset minus the axial part)
-        opening, q0, q1, q2 = _radial(r0, r1, r2, t0, t1, t2, n0, n1, n2)
+        j, a, b, s, t0, t1, t2, et, n0, n1, n2, opening, q0, q1, q2 = _kinematics(
+            k, bond_sphere, bond_seg, bond_s, bond_d0, seg_nodes, node_x, sphere_x)
+        d0, d1, d2 = n0, n1, n2                  # delta_n, for the tangent's term below
         if bond_state[k] != BROKEN:
             fr, kap, damage, broken = normal_force(opening, bond_kn[k], bond_ft[k], zeta, bond_kappa[k])
             bond_kappa[k] = kap
             if opening >= bond_gap[k]:
                 bond_state[k] = BROKEN
+                # the spring around the bar lets go: its energy is released
+                released += 0.5 * bond_kn[k] * max(n0 * n0 + n1 * n1 + n2 * n2 - opening * opening, 0.0)
         if bond_state[k] == BROKEN:          # compression and friction only
             fr = bond_kn[k] * min(opening, 0.0)
             cap = tan_c * abs(fr)
@@ -165,20 +150,25 @@ def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_c
         else:
             cap = bond_cap[k] * (1.0 - max(opening, 0.0) / bond_gap[k]) * slip_strength(bond_slip_sum[k], s1, s2,
                                                                                         bond_s3[k])
-        ft = bond_kt[k] * (et - bond_slip[k])
+        e_trial = et - bond_slip[k]
+        ft = bond_kt[k] * e_trial
         if abs(ft) > cap:
             sgn = 1.0 if ft > 0.0 else -1.0
             new_slip = et - sgn * cap / bond_kt[k]
-            step = abs(new_slip - bond_slip[k])
-            work += cap * step
-            bond_slip_sum[k] += step
+            bond_slip_sum[k] += abs(new_slip - bond_slip[k])
             bond_slip[k] = new_slip
             ft = sgn * cap
+            # dissipated: the drop of the slip spring's energy from the trial state (cap |ds_p| at a constant cap,
+            # and what a falling cap releases)
+            work += 0.5 * bond_kt[k] * (e_trial * e_trial - (ft / bond_kt[k]) ** 2)
         # F_n = F_r e_r + k_n (delta_n - u_r e_r)
         fr -= bond_kn[k] * opening
-        f0 = ft * t0 + bond_kn[k] * n0 + fr * q0
-        f1 = ft * t1 + bond_kn[k] * n1 + fr * q1
-        f2 = ft * t2 + bond_kn[k] * n2 + fr * q2
+        g0 = bond_kn[k] * n0 + fr * q0
+        g1 = bond_kn[k] * n1 + fr * q1
+        g2 = bond_kn[k] * n2 + fr * q2
+        f0 = ft * t0 + g0
+        f1 = ft * t1 + g1
+        f2 = ft * t2 + g2
         sphere_f[j, 0] -= f0
         sphere_f[j, 1] -= f1
         sphere_f[j, 2] -= f2
@@ -188,7 +178,55 @@ def bond_forces(bond_sphere, bond_seg, bond_s, bond_d0, bond_kt, bond_kn, bond_c
         node_f[b, 0] += s * f0
         node_f[b, 1] += s * f1
         node_f[b, 2] += s * f2
-    return work
+        # the energy depends on the tangent t too (delta_t = delta . t): dE/dt = F_t delta - delta_t F_n, whose part
+        # across t turns the segment, (dE/dt)_perp / L on a and the opposite on b (without it an oblique pull
+        # after a slip loses energy)
+        inv_l = 1.0 / _length(node_x, a, b)
+        m0 = (ft * d0 - et * g0) * inv_l
+        m1 = (ft * d1 - et * g1) * inv_l
+        m2 = (ft * d2 - et * g2) * inv_l
+        node_f[a, 0] += m0
+        node_f[a, 1] += m1
+        node_f[a, 2] += m2
+        node_f[b, 0] -= m0
+        node_f[b, 1] -= m1
+        node_f[b, 2] -= m2
+    return work, released
+
+
+@njit(cache=True, inline="always")
+def _length(x, a, b):
+    return math.sqrt((x[b, 0] - x[a, 0]) ** 2 + (x[b, 1] - x[a, 1]) ** 2 + (x[b, 2] - x[a, 2]) ** 2)
+
+
+@njit(cache=True, inline="always")
+def _kinematics(k, bond_sphere, bond_seg, bond_s, bond_d0, seg_nodes, node_x, sphere_x):
+    """Bond k's sphere j, nodes a, b, position s, unit tangent t, slip delta_t, transverse part delta_n, opening
+    u_r and radial direction e_r (module docstring)."""
+    j = bond_sphere[k]
+    a = seg_nodes[bond_seg[k], 0]
+    b = seg_nodes[bond_seg[k], 1]
+    s = bond_s[k]
+    t0 = node_x[b, 0] - node_x[a, 0]
+    t1 = node_x[b, 1] - node_x[a, 1]
+    t2 = node_x[b, 2] - node_x[a, 2]
+    inv = 1.0 / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
+    t0 *= inv
+    t1 *= inv
+    t2 *= inv
+    r0 = sphere_x[j, 0] - ((1.0 - s) * node_x[a, 0] + s * node_x[b, 0])
+    r1 = sphere_x[j, 1] - ((1.0 - s) * node_x[a, 1] + s * node_x[b, 1])
+    r2 = sphere_x[j, 2] - ((1.0 - s) * node_x[a, 2] + s * node_x[b, 2])
+    e0 = r0 - bond_d0[k, 0]
+    e1 = r1 - bond_d0[k, 1]
+    e2 = r2 - bond_d0[k, 2]
+    et = e0 * t0 + e1 * t1 + e2 * t2
+    n0 = e0 - et * t0
+    n1 = e1 - et * t1
+    n2 = e2 - et * t2
+    # radial opening: delta_n along the sphere's current radial direction (its offset minus the axial part)
+    opening, q0, q1, q2 = _radial(r0, r1, r2, t0, t1, t2, n0, n1, n2)
+    return j, a, b, s, t0, t1, t2, et, n0, n1, n2, opening, q0, q1, q2
 
 
 @njit(cache=True, inline="always")
@@ -216,28 +254,8 @@ def bond_energy(bond_seg, bond_s, bond_d0, bond_sphere, bond_kt, bond_kn, bond_f
     1/2 k_n |delta_c|^2 around it (intact bonds)."""
     e = 0.0
     for k in range(bond_sphere.shape[0]):
-        j = bond_sphere[k]
-        a = seg_nodes[bond_seg[k], 0]
-        b = seg_nodes[bond_seg[k], 1]
-        s = bond_s[k]
-        t0 = node_x[b, 0] - node_x[a, 0]
-        t1 = node_x[b, 1] - node_x[a, 1]
-        t2 = node_x[b, 2] - node_x[a, 2]
-        inv = 1.0 / math.sqrt(t0 * t0 + t1 * t1 + t2 * t2)
-        t0 *= inv
-        t1 *= inv
-        t2 *= inv
-        r0 = sphere_x[j, 0] - ((1.0 - s) * node_x[a, 0] + s * node_x[b, 0])
-        r1 = sphere_x[j, 1] - ((1.0 - s) * node_x[a, 1] + s * node_x[b, 1])
-        r2 = sphere_x[j, 2] - ((1.0 - s) * node_x[a, 2] + s * node_x[b, 2])
-        e0 = r0 - bond_d0[k, 0]
-        e1 = r1 - bond_d0[k, 1]
-        e2 = r2 - bond_d0[k, 2]
-        et = e0 * t0 + e1 * t1 + e2 * t2
-        n0 = e0 - et * t0
-        n1 = e1 - et * t1
-        n2 = e2 - et * t2
-        opening, q0, q1, q2 = _radial(r0, r1, r2, t0, t1, t2, n0, n1, n2)
+        _, _, _, _, _, _, _, et, n0, n1, n2, opening, _, _, _ = _kinematics(
+            k, bond_sphere, bond_seg, bond_s, bond_d0, seg_nodes, node_x, sphere_x)
         e += 0.5 * bond_kt[k] * (et - bond_slip[k]) ** 2
         if bond_state[k] == BROKEN:
             e += 0.5 * bond_kn[k] * min(opening, 0.0) ** 2

@@ -106,6 +106,7 @@ class Reinforcement:
         self.plastic_work = 0.0
         self.slip_work = 0.0
         self.rupture_energy = 0.0
+        self.break_energy = 0.0                    # elastic energy of bonds at the step they broke
         self.damping = 0.0                         # Cundall local damping of the free nodes (the DE region's)
 
     # --- set-up --------------------------------------------------------------------------------------
@@ -129,6 +130,20 @@ class Reinforcement:
         N, _ = shape_at(mesh, elem[inside], xi[inside])
         self.emb_N = np.ascontiguousarray(N)
         self.n_fe_nodes = len(mesh.node_x)
+        # a segment with both ends in elements must not cross the DE region (it would span it unbonded)
+        both = inside[self.seg_nodes].all(axis=1)
+        if both.any():
+            a, b = self.node_x0[self.seg_nodes[both, 0]], self.node_x0[self.seg_nodes[both, 1]]
+            t = np.linspace(0.0, 1.0, 9)[1:-1]
+            pts = (a[:, None, :] + t[None, :, None] * (b - a)[:, None, :]).reshape(-1, 3)
+            out_elem, _ = locate_points(mesh, pts)
+            bad = (out_elem < 0).reshape(len(a), -1).any(axis=1)
+            if bad.any():
+                sg = int(np.flatnonzero(both)[np.flatnonzero(bad)[0]])
+                where = ", ".join(f"{c:.4g}" for c in self.node_x0[self.seg_nodes[sg]].mean(axis=0))
+                raise InputError(f"{self.bars[self.seg_bar[sg]].name}: a segment near ({where}) m has both ends in FE "
+                                 f"elements but crosses the DE region (or leaves the mesh) unbonded: give a shorter "
+                                 f"reinforcement.segment (it is {self.seg_l0[sg]:.4g} m)")
 
     def _bond_spheres(self, spheres: SphereHost | None, unbonded: bool) -> None:
         free_node = ~self.embedded
@@ -274,11 +289,13 @@ class Reinforcement:
         self.plastic_work += plastic
         self.rupture_energy += released
         if len(self.bond_sphere):
-            self.slip_work += bond_forces(self.bond_sphere, self.bond_seg, self.bond_s, self.bond_d0, self.bond_kt,
+            slip, released = bond_forces(self.bond_sphere, self.bond_seg, self.bond_s, self.bond_d0, self.bond_kt,
                                           self.bond_kn, self.bond_cap, self.bond_ft, self.bond_gap, self.bond_s3,
                                           bd.slip, bd.plateau_slip, self.zeta, self.tan_c, self.seg_nodes,
                                           self.node_x, sphere_x, self.bond_state, self.bond_slip, self.bond_slip_sum,
                                           self.bond_kappa, sphere_f, self.node_f)
+            self.slip_work += slip
+            self.break_energy += released
         if len(self.emb_ids):
             _scatter(self.emb_ids, self.emb_nodes, self.emb_N, self.node_f, fe_f)
 
@@ -299,6 +316,17 @@ class Reinforcement:
         f = self.free_ids
         return (self.node_mass[f, None] * self.node_v[f]).sum(axis=0)
 
+    def check(self, step: int, time: float) -> None:
+        """SimulationError if a bar node's position is not finite."""
+        from femdem.errors import SimulationError
+
+        bad = np.flatnonzero(~np.isfinite(self.node_x).all(axis=1))
+        if len(bad):
+            i = int(bad[0])
+            where = ", ".join(f"{c:.4g}" for c in self.node_x0[i])
+            raise SimulationError(f"step {step} (t = {time:.6g} s): reinforcement: a node of "
+                                  f"{self.bars[self.node_bar[i]].name} at ({where}) m is not finite ({len(bad)} nodes)")
+
     def steel_energy(self) -> float:
         """Elastic energy of the segments [J]."""
         return float(0.5 * np.sum(self.seg_stress**2 / self.steel.young * self.seg_area * self.seg_l0))
@@ -312,10 +340,11 @@ class Reinforcement:
                                  self.bond_state, self.bond_slip, self.bond_kappa))
 
     def damage_work(self) -> float:
-        """Energy dissipated by the bonds' radial softening [J] (`bond.radial_damage_work`)."""
+        """Energy the bonds lost by damage [J]: their radial softening (`bond.radial_damage_work`) and the elastic
+        energy of their circumferential springs when they broke."""
         if not len(self.bond_sphere):
             return 0.0
-        return float(radial_damage_work(self.bond_kappa, self.bond_kn, self.bond_ft, self.zeta))
+        return float(radial_damage_work(self.bond_kappa, self.bond_kn, self.bond_ft, self.zeta)) + self.break_energy
 
     def axial_force(self) -> np.ndarray:
         """(s,) axial force of each segment [N], positive in tension."""
@@ -373,7 +402,7 @@ class Reinforcement:
 
     def state_arrays(self) -> dict:
         out = {f"rebar/{k}": getattr(self, k) for k in self._STATE}
-        out["rebar/work"] = np.array([self.plastic_work, self.slip_work, self.rupture_energy])
+        out["rebar/work"] = np.array([self.plastic_work, self.slip_work, self.rupture_energy, self.break_energy])
         out["rebar/geometry"] = self._geometry()
         return out
 
@@ -388,7 +417,8 @@ class Reinforcement:
         for k in self._STATE:
             a = arrays[f"rebar/{k}"]
             setattr(self, k, np.ascontiguousarray(a.astype(getattr(self, k).dtype, copy=True)))
-        self.plastic_work, self.slip_work, self.rupture_energy = (float(w) for w in arrays["rebar/work"])
+        self.plastic_work, self.slip_work, self.rupture_energy, self.break_energy = (
+            float(w) for w in arrays["rebar/work"])
 
 
 @njit(cache=True)

@@ -159,6 +159,8 @@ class CoupledPart:
         return list(self.history().keys())
 
     def check(self, step: int, watch: bool = True) -> None:
+        if self.rebar is not None:
+            self.rebar.rebar.check(step, self.time)
         self.dem_part.check(step, watch)
         self.fe_part.check(step, watch)
 

@@ -172,6 +172,8 @@ class DEMPart:
 
     def check(self, step: int, watch: bool = True) -> None:
         st = self.solver.state
+        if self.rebar is not None:
+            self.rebar.rebar.check(step, st.time)
         for name, arr in (("position", st.particle_x), ("velocity", st.particle_v),
                           ("angular velocity", st.particle_omega)):
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
@@ -371,6 +373,8 @@ class FEPart:
 
     def check(self, step: int, watch: bool = True) -> None:
         st, x = self.state, self.model.node_x
+        if self.rebar is not None:
+            self.rebar.rebar.check(step, st.time)
         for name, arr in (("displacement", st.node_u), ("velocity", st.node_v)):
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
             if len(bad):

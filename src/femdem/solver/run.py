@@ -101,7 +101,7 @@ def _model_sections(text_or_dict) -> dict:
     import tomllib
 
     d = tomllib.loads(text_or_dict) if isinstance(text_or_dict, str) else text_or_dict
-    return {k: d.get(k) for k in ("dem", "fem", "coupling", "impactor", "supports")}
+    return {k: d.get(k) for k in ("dem", "fem", "coupling", "impactor", "reinforcement", "supports")}
 
 
 def _first_difference(a, b, path=""):
