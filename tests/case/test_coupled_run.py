@@ -7,6 +7,7 @@ import meshio
 import numpy as np
 import pytest
 from case_texts import COUPLED_CASE
+from run_helpers import bad_run, restart_halfway
 from test_run import pvd_files
 
 from femdem.cli import main
@@ -63,32 +64,12 @@ def test_small_core_warns(coupled_run):
 def test_coupled_restart_is_bitwise(coupled_run, tmp_path):
     """N steps ≡ N/2 steps + --restart for N/2: DE, FE, multiplier work, impactor (contact history) identical."""
     case, out = coupled_run
-    full = read_checkpoint(out / "checkpoint.npz")
-    n = int(full["step"])
-    dt = float(full["dem/dt"])
-    half = tmp_path / "half"
-    assert main(["run", str(case), "--out", str(half), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
-                 "--set", f"output.interval={6e-5 / 3!r}"]) == 0
-    mid = read_checkpoint(half / "checkpoint.npz")
-    assert int(mid["step"]) == n // 2 and np.any(mid["impactor/fs"] != 0)      # the restart is mid-contact
-    rest = tmp_path / "rest"
-    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
-    end = read_checkpoint(rest / "checkpoint.npz")
-    assert set(end) == set(full)
-    for key in full:
-        if key != "case":
-            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
+    mid = restart_halfway(case, out, tmp_path, 6e-5 / 3)
+    assert np.any(mid["impactor/fs"] != 0)      # the restart is mid-contact
 
 
 def _bad(tmp_path, capsys, text):
-    case = tmp_path / "case.toml"
-    case.write_text(text)
-    out = tmp_path / "out"
-    rc = main(["run", str(case), "--out", str(out), "--quiet"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    assert not out.exists() and not list(tmp_path.glob(".out.tmp-*"))
-    return err
+    return bad_run(tmp_path, capsys, text)
 
 
 @pytest.mark.parametrize("old, new, message", [

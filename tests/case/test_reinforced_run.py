@@ -7,6 +7,7 @@ import meshio
 import numpy as np
 import pytest
 from case_texts import COUPLED_CASE, DEM_CASE, FE_CASE
+from run_helpers import bad_run, restart_halfway
 from test_run import pvd_files
 
 from femdem.cli import main
@@ -91,18 +92,7 @@ def test_reinforcement_removes_the_spheres_inside_the_bars(rc_run, tmp_path):
 def test_reinforced_restart_is_bitwise(rc_run, tmp_path):
     """N steps ≡ N/2 steps + --restart for N/2, the bars' state (positions, stresses, bond slips) included."""
     case, out = rc_run
-    full = read_checkpoint(out / "checkpoint.npz")
-    n, dt = int(full["step"]), float(full["dem/dt"])
-    half = tmp_path / "half"
-    assert main(["run", str(case), "--out", str(half), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
-                 "--set", f"output.interval={6e-5 / 3!r}"]) == 0
-    rest = tmp_path / "rest"
-    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
-    end = read_checkpoint(rest / "checkpoint.npz")
-    assert set(end) == set(full) and any(k.startswith("rebar/") for k in full)
-    for key in full:
-        if key != "case":
-            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
+    assert any(k.startswith("rebar/") for k in restart_halfway(case, out, tmp_path, 6e-5 / 3))
 
 
 def test_reinforced_dem_run_and_restart(tmp_path):
@@ -113,28 +103,11 @@ def test_reinforced_dem_run_and_restart(tmp_path):
     assert main(["run", str(case), "--out", str(out), "--quiet"]) == 0
     rb = json.loads((out / "summary.json").read_text())["dem"]["reinforcement"]
     assert rb["embedded_nodes"] == 0 and rb["bonds"] > 0 and rb["max_stress"] > 0
-    full = read_checkpoint(out / "checkpoint.npz")
-    n, dt = int(full["step"]), float(full["dem/dt"])
-    mid = tmp_path / "mid"
-    assert main(["run", str(case), "--out", str(mid), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
-                 "--set", "output.interval=3e-5"]) == 0
-    rest = tmp_path / "rest"
-    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(mid / "checkpoint.npz")]) == 0
-    end = read_checkpoint(rest / "checkpoint.npz")
-    for key in full:
-        if key != "case":
-            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
+    restart_halfway(case, out, tmp_path, 3e-5)
 
 
 def _bad(tmp_path, capsys, text):
-    case = tmp_path / "case.toml"
-    case.write_text(text)
-    out = tmp_path / "out"
-    rc = main(["run", str(case), "--out", str(out), "--quiet"])
-    err = capsys.readouterr().err
-    assert rc == 2 and "Traceback" not in err and len(err.strip().splitlines()) == 1, err
-    assert not out.exists()
-    return err
+    return bad_run(tmp_path, capsys, text)
 
 
 @pytest.mark.parametrize("old, new, message", [

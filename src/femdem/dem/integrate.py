@@ -17,17 +17,21 @@ from femdem.dem.forces import particle_sum
 
 
 @njit(cache=True, inline="always")
+def local_damping(f, v, damping):
+    """Cundall's local damping of one force component f moving at v: f (1 - d sign(f v))."""
+    if f * v > 0.0:
+        return f * (1.0 - damping)
+    if f * v < 0.0:
+        return f * (1.0 + damping)
+    return f
+
+
+@njit(cache=True, inline="always")
 def _advance_dof(i, k, f, t, inv_m, inv_i, damping, fixed, v_fixed, dt, x, v, omega, theta):
     """Leapfrog of translation and rotation component k of particle i under force f and moment t."""
     if damping > 0.0:
-        if f * v[i, k] > 0.0:
-            f *= 1.0 - damping
-        elif f * v[i, k] < 0.0:
-            f *= 1.0 + damping
-        if t * omega[i, k] > 0.0:
-            t *= 1.0 - damping
-        elif t * omega[i, k] < 0.0:
-            t *= 1.0 + damping
+        f = local_damping(f, v[i, k], damping)
+        t = local_damping(t, omega[i, k], damping)
     if fixed[i, k]:
         v[i, k] = v_fixed[i, k]
     else:

@@ -28,6 +28,7 @@ import scipy.sparse as sp
 
 from numba import njit
 
+from femdem.dem.integrate import local_damping
 from femdem.errors import InputError
 from femdem.reinforcement.bars import Bar, divide, point_segment_distance
 from femdem.reinforcement.bond import BROKEN, BondParams, bond_energy, bond_forces, radial_damage_work
@@ -451,12 +452,7 @@ def _leapfrog(ids, mass, force, damping, fixed, v_fixed, dt, v, x):
     for k in range(ids.shape[0]):
         i = ids[k]
         for c in range(3):
-            f = force[i, c]
-            if damping > 0.0:
-                if f * v[i, c] > 0.0:
-                    f *= 1.0 - damping
-                elif f * v[i, c] < 0.0:
-                    f *= 1.0 + damping
+            f = local_damping(force[i, c], v[i, c], damping) if damping > 0.0 else force[i, c]
             if fixed[i, c]:
                 v[i, c] = v_fixed[i, c]
             else:
