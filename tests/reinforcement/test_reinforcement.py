@@ -237,7 +237,7 @@ def test_free_bar_and_spheres_conserve_momentum_and_energy(block):
     assert_allclose(momentum(), p0, atol=1e-12 * scale)
     assert not rb.bond_state.any() and not rb.seg_q.any() and not np.any(rb.bond_slip)
     energies = np.array(energies)
-    assert np.abs(energies - energies[0]).max() <= 1e-5 * energies[0]        # 5.1e-7 measured
+    assert np.abs(energies - energies[0]).max() <= 1e-5 * energies[0]        # 1.5e-8 measured
 
 
 def test_stable_step_bound_holds(block):
