@@ -72,7 +72,8 @@ def test_reinforced_slab_outputs(rc_run):
     assert len(frames) == len(pvd_files(out / "fe.pvd"))
     bars = meshio.read(out / frames[-1][1])
     assert bars.cells[0].type == "line" and len(bars.cells[0].data) == rb["segments"]
-    assert {"stress", "axial_force", "plastic_strain", "broken"} <= set(bars.cell_data)
+    assert {"stress", "axial_force", "plastic_strain", "broken", "bar"} <= set(bars.cell_data)
+    assert set(np.unique(bars.cell_data["bar"][0])) == {0.0, 1.0, 2.0}
     assert {"displacement", "embedded"} <= set(bars.point_data)
     assert np.abs(bars.point_data["displacement"]).max() > 0.0
     assert "reinforcement: 3 bars" in (out / "run.log").read_text()
@@ -208,6 +209,24 @@ cover = 0.002
 def test_bad_reinforced_dem_case(tmp_path, capsys, old, new, message):
     assert DEM_RC_CASE.count(old) == 1
     err = _bad(tmp_path, capsys, DEM_RC_CASE.replace(old, new))
+    assert message in err, err
+
+
+@pytest.mark.parametrize("old, new, message", [
+    ("diameter = 0.006", "diameter = 6", "reinforcement.bars.0: its surface leaves the body near (0, 0.01, 0.01) m "
+     "(diameter 6 m"),
+    ("start = [0.0, 0.01, 0.01]\nend = [0.2, 0.01, 0.01]", "start = [0.0, 0.01, 0.002]\nend = [0.2, 0.01, 0.002]",
+     "its surface leaves the body near (0, 0.01, 0.002) m"),
+    ("diameter = 0.006", "diamter = 0.006", "reinforcement.bars.0.diamter: unknown key (did you mean `diameter`?)"),
+    ("[[reinforcement.bars]]", "[reinforcement]\nsteel = { yield_strength = 500.0 }\n\n[[reinforcement.bars]]",
+     "reinforcement.steel.yield_strength = 500: below 1e+07 Pa"),
+    ("start = [0.0, 0.01, 0.01]", "start = [0.0, 10.0, 10.0]", "are the coordinates in metres?"),
+])
+def test_bad_reinforced_fe_case(tmp_path, capsys, old, new, message):
+    """A diameter in millimetres, a bar whose surface leaves the concrete, a misspelt key (named, not reported as
+    the missing one), a yield stress in MPa, coordinates in millimetres."""
+    assert FE_RC_CASE.count(old) == 1
+    err = _bad(tmp_path, capsys, FE_RC_CASE.replace(old, new))
     assert message in err, err
 
 

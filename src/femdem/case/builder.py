@@ -394,7 +394,7 @@ def _build_coupled(loaded: LoadedCase, checkpoint) -> Built:
         host = SphereHost(dm.particle_x0, dm.particle_radius, dm.particle_mass, bondable, params.young_de,
                           params.tensile_strength, params.softening, params.gamma,
                           params.contact_friction_angle)
-        rebar = _make_rebar(loaded, bars, bounds, params, spheres=host, mesh=br.fe_mesh)
+        rebar = _make_rebar(loaded, bars, bounds, params, spheres=host, mesh=br.fe_mesh, body_mesh=mesh)
         fe = replace(fe, node_mass=fe.node_mass + rebar.rebar.fe_mass(fe.n_nodes))
     kw = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations,
           "relaxation_profile": cs.relaxation_profile}
@@ -501,7 +501,7 @@ def _body_bounds(loaded: LoadedCase, checkpoint, *, mesh=None, x=None, r=None):
     return (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
 
 
-def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, mesh=None):
+def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, mesh=None, body_mesh=None):
     """A RebarDriver for `bars` (InputError messages prefixed with the case file)."""
     from femdem.reinforcement import BondParams, Reinforcement, SteelParams
     from femdem.solver.extras import RebarDriver
@@ -513,13 +513,23 @@ def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, 
         steel = SteelParams(**spec.steel.model_dump())
         bond = BondParams(strength=spec.bond.strength, slip=spec.bond.slip, plateau_slip=spec.bond.plateau_slip,
                           rib_spacing=spec.bond.rib_spacing, rib_height=spec.bond.rib_height, gamma=spec.bond.gamma)
+        _check_steel_units(spec.steel)
         rebar = Reinforcement(bars, steel, bond, compressive_strength=fc, segment=spec.segment, spheres=spheres,
-                              mesh=mesh, gravity=loaded.case.run.gravity)
+                              mesh=mesh, body_mesh=body_mesh, gravity=loaded.case.run.gravity)
     except InputError as exc:
         raise InputError(f"{loaded.path}: {exc}") from None
     if loaded.case.dem is not None:
         rebar.damping = loaded.case.dem.damping      # the free nodes move with the spheres
     return RebarDriver(rebar, bounds, source=str(loaded.path))
+
+
+def _check_steel_units(steel) -> None:
+    """A steel's modulus and yield stress in MPa instead of Pa is an input error (reinforcing steels: E ~ 200 GPa,
+    f_y 200-2000 MPa)."""
+    for key, value, floor in (("young", steel.young, 1e9), ("yield_strength", steel.yield_strength, 1e7)):
+        if value < floor:
+            raise InputError(f"reinforcement.steel.{key} = {value:g}: below {floor:g} Pa, not a reinforcing steel "
+                             "(femdem reads Pa: 500 MPa is 5e8)")
 
 
 def _without_spheres_in_bars(loaded: LoadedCase, bars, x, r):

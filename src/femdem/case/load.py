@@ -202,7 +202,9 @@ def format_error(exc: ValidationError, data: dict, source: str, overrides: dict[
     """The first error of `exc` as one line naming file, dotted key, value and rule."""
     errors = exc.errors(include_url=False)
     # a structural error (unknown key, missing key) is more useful than a type error it causes elsewhere
-    err = next((e for e in errors if e["type"] in ("extra_forbidden", "missing")), errors[0])
+    # and an unknown key before a missing one: a misspelt key is both, and the unknown one carries the suggestion
+    err = next((e for e in errors if e["type"] == "extra_forbidden"),
+               next((e for e in errors if e["type"] == "missing"), errors[0]))
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith("function-")))
     rule_exc = (err.get("ctx") or {}).get("error")
     if isinstance(rule_exc, CaseRuleError):

@@ -311,8 +311,9 @@ class Layer(Section):
     value: float = F(unit="m", doc="coordinate of the plane along `normal` (the bars' axes)")
     spacing: float = F(unit="m", doc="distance between neighbouring bars", gt=0)
     diameter: float = F(unit="m", doc="bar diameter", gt=0)
-    cover: float = F(unit="m", doc="distance from the body's faces to the bars' ends and to the outer bars' axes",
-                     ge=0)
+    cover: float = F(unit="m", doc="at least this from the body's faces to the bars' ends and to the outer bars' "
+                     "axes (the bars lie `spacing` apart, centred across the body; measured to the axis, not the "
+                     "bar's surface)", ge=0)
     name: str | None = F(None, doc="label in messages")
 
 

@@ -65,12 +65,14 @@ class Reinforcement:
     spheres : SphereHost or None (no DE region)
     mesh : the FE mesh (node_x, elem_nodes, elem_type) or None (no FE region)
     gravity : (3,) [m/s^2], on the free nodes (the embedded nodes' mass is in the FE masses)
+    body_mesh : the whole structure's mesh, against which the embedded bars must fit (default `mesh`; a coupled
+        run passes its input mesh, whose removed elements are the DE core)
     unbonded : allow free segments bonded to nothing (a bar alone, e.g. a tension test of the steel); otherwise a
         bar that leaves the body is an InputError
     """
 
     def __init__(self, bars: list[Bar], steel: SteelParams, bond: BondParams, *, compressive_strength: float,
-                 segment: float | None = None, spheres: SphereHost | None = None, mesh=None,
+                 segment: float | None = None, spheres: SphereHost | None = None, mesh=None, body_mesh=None,
                  gravity=(0.0, 0.0, 0.0), unbonded: bool = False):
         if not bars:
             raise InputError("reinforcement: no bars")
@@ -87,7 +89,9 @@ class Reinforcement:
         np.add.at(self.node_mass, self.seg_nodes[:, 0], half)
         np.add.at(self.node_mass, self.seg_nodes[:, 1], half)
         self._embed(mesh)
-        self._bond_spheres(spheres, unbonded)
+        self._bond_spheres(spheres, unbonded)         # (and the check that no free node is outside the body)
+        if mesh is not None and not unbonded:
+            self._check_fit(mesh if body_mesh is None else body_mesh)
         self.gravity = np.asarray(gravity, float)
         # state
         self.node_x = x0.copy()
@@ -118,6 +122,7 @@ class Reinforcement:
         self.emb_ids = np.zeros(0, np.int64)
         self.emb_nodes = np.zeros((0, 8), np.int64)
         self.emb_N = np.zeros((0, 8))
+        self.n_fe_nodes = 0
         if mesh is None:
             return
         from femdem.fem.locate import locate_points, shape_at
@@ -201,6 +206,33 @@ class Reinforcement:
             self.bond_d0 = np.zeros((0, 3))
             self.bond_kt = self.bond_kn = self.bond_cap = self.bond_ft = self.bond_gap = self.bond_s3 = np.zeros(0)
 
+    def _check_fit(self, body) -> None:
+        """The surface of an embedded bar must lie in the body too: four points at the bar's radius around each
+        embedded node, across the axis (else the bar sticks out of the concrete, or its diameter is not in m)."""
+        from femdem.fem.locate import locate_points
+
+        ids = self.emb_ids
+        if not len(ids):
+            return
+        t = np.empty((len(ids), 3))
+        for k, bar in enumerate(self.bars):
+            t[self.node_bar[ids] == k] = np.subtract(bar.end, bar.start) / bar.length
+        helper = np.where(np.abs(t[:, :1]) < 0.9, [[1.0, 0.0, 0.0]], [[0.0, 1.0, 0.0]])
+        e1 = np.cross(t, helper)
+        e1 /= np.linalg.norm(e1, axis=1)[:, None]
+        e2 = np.cross(t, e1)
+        radius = 0.5 * np.array([b.diameter for b in self.bars])[self.node_bar[ids]][:, None]
+        x = self.node_x0[ids]
+        pts = np.concatenate([x + radius * e1, x - radius * e1, x + radius * e2, x - radius * e2])
+        elem, _ = locate_points(body, pts)
+        out = (elem < 0).reshape(4, -1).any(axis=0)
+        if out.any():
+            i = int(ids[np.flatnonzero(out)[0]])
+            bar = self.bars[self.node_bar[i]]
+            where = ", ".join(f"{c:.4g}" for c in self.node_x0[i])
+            raise InputError(f"{bar.name}: its surface leaves the body near ({where}) m (diameter {bar.diameter:g} m: "
+                             "no concrete covers it there; is the diameter in metres?)")
+
     def _check_inside(self, spheres: SphereHost | None, gamma: float) -> None:
         """Every free node must lie near a sphere it can be bonded to: else the bar leaves the body there."""
         free = self.free_ids
@@ -219,10 +251,10 @@ class Reinforcement:
         if out.any():
             i = int(free[np.flatnonzero(out)[0]])
             where = ", ".join(f"{c:.4g}" for c in self.node_x0[i])
-            near = (" and no sphere centre lies within gamma (bar radius + sphere radius) of it"
-                    if spheres is not None else "")
-            raise InputError(f"{self.bars[self.node_bar[i]].name} leaves the body near ({where}) m (no FE element "
-                             f"holds it there{near})")
+            parts = (["no FE element holds it"] if self.n_fe_nodes else []) + (
+                ["no sphere centre lies within gamma (bar radius + sphere radius) of it"] if spheres is not None else [])
+            raise InputError(f"{self.bars[self.node_bar[i]].name} leaves the body near ({where}) m ({' and '.join(parts)}"
+                             "; are the coordinates in metres?)")
 
     # --- what the regions need -----------------------------------------------------------------------
     def fe_mass(self, n_fe_nodes: int) -> np.ndarray:
@@ -389,7 +421,7 @@ class Reinforcement:
         return (x, [("line", self.seg_nodes)],
                 {"displacement": x - self.node_x0, "velocity": v, "embedded": self.embedded.astype(np.float64)},
                 {"stress": [self.seg_stress], "axial_force": [self.axial_force()], "plastic_strain": [self.seg_eps_p],
-                 "broken": [self.seg_state.astype(np.float64)]})
+                 "broken": [self.seg_state.astype(np.float64)], "bar": [self.seg_bar.astype(np.float64)]})
 
     _STATE = ("node_x", "node_v", "seg_state", "seg_eps_p", "seg_q", "seg_stress", "bond_state", "bond_slip",
               "bond_kappa", "bond_slip_sum")

@@ -8,6 +8,7 @@ x = 0 is pulled out (-x) at a velocity that rises smoothly to `velocity` and is 
 end node, F = m a - f (its own forces: segment and bonds), and the slip the end's displacement.
 
 Closed form: with the bar and the concrete stiff against the bond, every bond slips alike and F(s) = tau(s) pi d L
+(a check of the implementation against its own law, not of the law against tests)
 (the bond areas share the bar's surface): the secant rise to tau_max pi d L at s_1, the plateau to s_2, the fall to
 0.4 tau_max pi d L at s_3 (the fib Model Code 2010 pull-out curve, `femdem.reinforcement.bond`), tau_max the
 Model Code value 2.5 sqrt(f_c / 1 MPa) MPa unless given. Outputs: summary.json (`peak_force`, `capacity`,
@@ -142,7 +143,7 @@ def _plot(path, slip, force, capacity, tau, d, L, bond) -> None:
     law_s = np.array([0.0, s1, s2, s3, max(s3, slip.max())])
     law_f = capacity * np.array([0.0, 1.0, 1.0, RESIDUAL, RESIDUAL])
     ax.plot(law_s * 1e3, law_f / 1e3, "k--",
-            label=rf"$\tau(s) \pi d L$, peak {capacity / 1e3:.3g} kN (Model Code 2010 pull-out)")
+            label=rf"femdem's bond law $\tau(s) \pi d L$, peak {capacity / 1e3:.3g} kN")
     ax.set_xlabel("slip of the loaded end [mm]")
     ax.set_ylabel("pull-out force [kN]")
     ax.set_title(f"pull-out: d = {d * 1e3:g} mm, bonded {L * 1e3:g} mm, tau_max = {tau / 1e6:.3g} MPa")
