@@ -18,9 +18,17 @@ def bad_run(tmp_path, capsys, text: str) -> str:
     return err
 
 
+def assert_same_checkpoint(a, b) -> None:
+    """Two checkpoints hold the same arrays, bit for bit (the case text aside)."""
+    assert set(a) == set(b)
+    for key in a:
+        if key != "case":
+            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+
+
 def restart_halfway(case, full_out, tmp_path, interval: float):
     """Run `case` for half the steps of the run in `full_out`, restart to the end; assert the final checkpoint
-    equals the full run's array by array. Returns the halfway checkpoint."""
+    equals the full run's array by array. Returns the halfway checkpoint and the restarted run's folder."""
     full = read_checkpoint(full_out / "checkpoint.npz")
     n, dt = int(full["step"]), float(full["dem/dt"] if "dem/dt" in full else full["fem/dt"])
     half = tmp_path / "half"
@@ -30,9 +38,5 @@ def restart_halfway(case, full_out, tmp_path, interval: float):
     assert int(mid["step"]) == n // 2
     rest = tmp_path / "rest"
     assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
-    end = read_checkpoint(rest / "checkpoint.npz")
-    assert set(end) == set(full)
-    for key in full:
-        if key != "case":
-            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
-    return mid
+    assert_same_checkpoint(read_checkpoint(rest / "checkpoint.npz"), full)
+    return mid, rest

@@ -64,7 +64,7 @@ def test_small_core_warns(coupled_run):
 def test_coupled_restart_is_bitwise(coupled_run, tmp_path):
     """N steps ≡ N/2 steps + --restart for N/2: DE, FE, multiplier work, impactor (contact history) identical."""
     case, out = coupled_run
-    mid = restart_halfway(case, out, tmp_path, 6e-5 / 3)
+    mid, _ = restart_halfway(case, out, tmp_path, 6e-5 / 3)
     assert np.any(mid["impactor/fs"] != 0)      # the restart is mid-contact
 
 

@@ -93,7 +93,8 @@ def test_reinforcement_removes_the_spheres_inside_the_bars(rc_run, tmp_path):
 def test_reinforced_restart_is_bitwise(rc_run, tmp_path):
     """N steps ≡ N/2 steps + --restart for N/2, the bars' state (positions, stresses, bond slips) included."""
     case, out = rc_run
-    assert any(k.startswith("rebar/") for k in restart_halfway(case, out, tmp_path, 6e-5 / 3))
+    mid, _ = restart_halfway(case, out, tmp_path, 6e-5 / 3)
+    assert any(k.startswith("rebar/") for k in mid)
 
 
 def test_reinforced_dem_run_and_restart(tmp_path):

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 from case_texts import DEM_CASE, FE_CASE
+from run_helpers import assert_same_checkpoint, restart_halfway
 from femdem.cli import main
 from femdem.errors import SimulationError
 from femdem.io.checkpoint import read_checkpoint
@@ -76,32 +77,16 @@ def test_resolved_case_reruns_identically(dem_run, tmp_path):
     case, out = dem_run
     again = tmp_path / "again"
     assert main(["run", str(out / "case.toml"), "--out", str(again), "--quiet"]) == 0
-    a, b = read_checkpoint(out / "checkpoint.npz"), read_checkpoint(again / "checkpoint.npz")
-    for key in a:
-        if key != "case":
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+    assert_same_checkpoint(read_checkpoint(out / "checkpoint.npz"), read_checkpoint(again / "checkpoint.npz"))
 
 
 def test_restart_is_bitwise(dem_run, tmp_path):
     """N steps in one run ≡ N/2 steps, then --restart for the other N/2 (links break, contacts form)."""
     case, out = dem_run
     full = read_checkpoint(out / "checkpoint.npz")
-    n = int(full["step"])
-    half = tmp_path / "half"
-    dt = float(full["dem/dt"])
     full_interval = 1.2e-4 / 4      # the full run's frame interval (duration / frames), kept by the half run
-    assert main(["run", str(case), "--out", str(half), "--quiet", "--set", f"run.duration={(n // 2) * dt!r}",
-                 "--set", f"output.interval={full_interval!r}"]) == 0
-    mid = read_checkpoint(half / "checkpoint.npz")
-    assert int(mid["step"]) == n // 2
+    mid, rest = restart_halfway(case, out, tmp_path, full_interval)
     assert 0 < np.count_nonzero(mid["dem/state/link_state"]) < np.count_nonzero(full["dem/state/link_state"])
-    rest = tmp_path / "rest"
-    assert main(["run", str(case), "--out", str(rest), "--quiet", "--restart", str(half / "checkpoint.npz")]) == 0
-    end = read_checkpoint(rest / "checkpoint.npz")
-    assert set(end) == set(full)
-    for key in full:
-        if key != "case":
-            np.testing.assert_array_equal(end[key], full[key], err_msg=key)
     assert not np.array_equal(full["dem/contacts/x_build"], full["dem/model/particle_x0"])   # rebuilt on the way
     # the restarted folder continues the earlier one: its frames and history rows up to the restart (including
     # the half run's last step), then its own; every frame and row of the single run is among them, identical
