@@ -41,6 +41,8 @@ def test_study_help_lists_its_options():
     (["--gamma", "0.8"], "--gamma = 0.8: must be >= 1"),
     (["--compressive-strength", "1e6"], "must be > the tensile strength"),
     (["--pack", "/nonexistent/pack.txt"], "packing file not found"),
+    (["--surface-factor", "0.5"], "--surface-factor = 0.5: must be >= 1 or 'auto'"),
+    (["--surface-factor", "big"], "--surface-factor = 'big': must be a number >= 1 or 'auto'"),
 ])
 def test_calibrate_bad_input(tmp_path, capsys, args, message):
     base = {"--young": "34e9", "--poisson": "0.2", "--tensile-strength": "3.2e6", "--compressive-strength": "38e6"}
@@ -152,6 +154,17 @@ def test_bad_study_option_leaves_no_folders(tmp_path, capsys):
     out = tmp_path / "a" / "b" / "c"
     _one_line_error(capsys, main(["study", "patch", "--quick", "--quiet", "--set", "stepz=10", "--out", str(out)]))
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("study, option, message", [
+    ("bending", "across=2", "--set across=2: must be integers >= 3"),
+    ("bending", "length=0.1", "--set length=0.1: must be > 4 zone_margin thickness"),
+    ("slab", "params=/nonexistent/p.toml", "not found"),
+])
+def test_study_bad_options(tmp_path, capsys, study, option, message):
+    out = tmp_path / "o"
+    err = _one_line_error(capsys, main(["study", study, "--quick", "--quiet", "--set", option, "--out", str(out)]))
+    assert message in err and not out.exists()
 
 
 def test_study_prints_its_headline_figures(tmp_path, capsys):

@@ -67,8 +67,9 @@ class AdaptiveCore:
 
     def __init__(self, options: AdaptiveOptions, *, body_mesh, base_region, width: float, elem_size: float,
                  n_layers: int, material, tensile_strength: float, rebuild, covered: np.ndarray,
-                 converted=(), source: str = "case", strength_label: str = "f_t"):
+                 converted=(), source: str = "case", strength_label: str = "f_t", fe_options=None):
         self.options = options
+        self.fe_options = dict(fe_options or {})        # the FE element's options, for the zone energy
         self.body_mesh, self.base_region = body_mesh, base_region
         self.width, self.elem_size, self.n_layers = float(width), float(elem_size), int(n_layers)
         self.material, self.tensile_strength = material, float(tensile_strength)
@@ -129,7 +130,7 @@ class AdaptiveCore:
         new_sol = part.new_solver(asm)
         bars = (part.rebar.rebar, asm.rebar.rebar) if part.rebar is not None else None
         tr = transfer(sol, asm.model, new_sol, body_mesh=self.body_mesh, material=self.material,
-                      impactor=part.impactor, rebar=bars)
+                      impactor=part.impactor, rebar=bars, fe_options=self.fe_options)
         part.adopt(new_sol, asm)
         self.converted = converted
         self.seconds.append((t1 - t0, time.perf_counter() - t1))
@@ -204,7 +205,8 @@ def whole_packing_step(assembler) -> float:
     from femdem.dem.model import build_model
     from femdem.dem.timestep import dem_critical_step
 
-    dm = build_model(assembler.x_de, assembler.r_de, assembler.params, density=assembler.de_density)
+    dm = build_model(assembler.x_de, assembler.r_de, assembler.params, density=assembler.de_density,
+                     surface=assembler.surface)
     dt = dem_critical_step(dm.link_pairs, dm.link_kn, dm.link_ks, dm.particle_mass, link_weight=dm.link_weight,
                            link_kr=dm.link_kr, particle_inertia=dm.particle_inertia)
     if assembler.bars is not None:

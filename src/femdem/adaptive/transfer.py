@@ -112,9 +112,10 @@ def model_energy(sol) -> float:
     return sum(model_energies(sol))
 
 
-def zone_energy(body_mesh, elems: np.ndarray, material, node_u: np.ndarray, node_v: np.ndarray) -> float:
+def zone_energy(body_mesh, elems: np.ndarray, material, node_u: np.ndarray, node_v: np.ndarray,
+                **fe_options) -> float:
     """Unweighted FE energy (strain + lumped kinetic) of the input-mesh elements `elems`, from the field u, v at
-    the input mesh's nodes [J]."""
+    the input mesh's nodes [J] (`fe_options`: the element's, `femdem.fem.build_model`)."""
     from femdem.fem.mesh import _compact
     from femdem.fem.model import build_model
 
@@ -123,13 +124,14 @@ def zone_energy(body_mesh, elems: np.ndarray, material, node_u: np.ndarray, node
     sub, node_map = _compact(body_mesh.node_x, body_mesh.elem_nodes[elems], body_mesh.elem_type, body_mesh.source)
     kept = np.flatnonzero(node_map >= 0)
     u, v = node_u[kept], node_v[kept]
-    fe = build_model(sub, material)
+    fe = build_model(sub, material, **fe_options)
     f = np.empty_like(u)
     fex.fe_internal_force(fe, u, f)
     return fex.strain_energy(u, f) + 0.5 * float(np.einsum("n,nk,nk->", fe.node_mass, v, v))
 
 
-def transfer(old, new_model, new_solver, *, body_mesh, material, impactor=None, rebar=None) -> Transfer:
+def transfer(old, new_model, new_solver, *, body_mesh, material, impactor=None, rebar=None,
+             fe_options=None) -> Transfer:
     """Carry the state of CoupledSolver `old` over to `new_solver` (a fresh CoupledSolver of `new_model`, the
     model of a grown core built from the same packing and input mesh) in place; see the module docstring.
 
@@ -226,7 +228,7 @@ def transfer(old, new_model, new_solver, *, body_mesh, material, impactor=None, 
     en = body_mesh.elem_nodes[b1.elem_index]
     moved = b1.elem_index[(a0_in[en] != a1_in[en]).any(axis=1)]
     zone = np.union1d(left, moved)
-    ez = zone_energy(body_mesh, zone, material, u_in, v_in)
+    ez = zone_energy(body_mesh, zone, material, u_in, v_in, **(fe_options or {}))
     return Transfer(new_spheres=len(new), removed_elements=len(left), energy_before=k_before + el_before,
                     energy_after=k_after + el_after, kinetic_jump=k_after - k_before, zone_energy=ez, momentum_correction=correction, relaxed_spheres=len(free),
                     relax_residual=residual)

@@ -30,6 +30,7 @@ from femdem.case.inputs import (
     _without_spheres_in_bars,
     dem_packing,
     dem_params,
+    dem_surface,
 )
 from femdem.case.load import LoadedCase
 from femdem.errors import InputError
@@ -68,7 +69,8 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
             full = float(np.sum(r**3))
             x, r = _without_spheres_in_bars(loaded, bars, x, r)
             volume *= float(np.sum(r**3)) / full
-    model = build_model(x, r, params, density=de_density(density, r, volume))
+    model = build_model(x, r, params, density=de_density(density, r, volume),
+                        surface=dem_surface(loaded, params, x, r))
     solver = DEMSolver(model, dt_safety=case.run.dt_safety, damping=dem.damping, contacts=dem.contacts,
                        contact_skin=dem.contact_skin)
     rebar = None
@@ -128,13 +130,13 @@ def _build_fem(loaded: LoadedCase, checkpoint) -> Built:
         rebar = _make_rebar(loaded, _bars(loaded, *bounds), bounds, mesh=mesh)
     try:
         model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
-                                damping=damping)
+                                damping=damping, incompatible_modes=spec.incompatible_modes)
         mass = model.node_mass if rebar is None else model.node_mass + rebar.rebar.fe_mass(mesh.n_nodes)
         g = np.asarray(case.run.gravity, float)
         if np.any(g):       # the weight M g needs the lumped masses: build again with it
             model = fem.build_model(mesh, material, fixed=fixed, velocities=velocities, pressures=pressures,
-                                    damping=damping, forces=[fem.NodalForce(np.arange(mesh.n_nodes),
-                                                                            mass[:, None] * g)])
+                                    damping=damping, incompatible_modes=spec.incompatible_modes,
+                                    forces=[fem.NodalForce(np.arange(mesh.n_nodes), mass[:, None] * g)])
     except InputError as exc:
         raise InputError(f"{loaded.path}: supports: {exc}") from None
     if rebar is not None:           # the embedded bars' mass on the nodes of their elements

@@ -31,6 +31,7 @@ from femdem.case.inputs import (
     _without_spheres_in_bars,
     dem_packing,
     dem_params,
+    dem_surface,
     region_object,
 )
 from femdem.case.load import LoadedCase
@@ -85,9 +86,13 @@ class CoupledAssembler:
             self.bounds = _body_bounds(loaded, checkpoint, mesh=self.mesh)
             self.bars = _bars(loaded, *self.bounds)
             self.x_de, self.r_de = _without_spheres_in_bars(loaded, self.bars, x, r)
+        #: the free-surface layer of the whole packing (None: surface_factor 1)
+        self.surface = dem_surface(loaded, self.params, self.x_de, self.r_de, fe_mesh=self.mesh)
         spec = case.fem
         self.material = fem.LinearElastic(spec.young, spec.poisson, spec.density)
         self.damping = fem.Damping(mass=spec.damping_mass, stiffness=spec.damping_stiffness)
+        #: the FE element's options (`femdem.fem.build_model`), for the parts and the conversions' zone energy
+        self.fe_options = {"incompatible_modes": spec.incompatible_modes}
         self.options = {"multiplier": cs.multiplier, "relaxation": cs.relaxation, "rotations": cs.rotations,
                         "relaxation_profile": cs.relaxation_profile, "substeps": cs.substeps,
                         "relaxation_step": cs.relaxation_step, "relaxation_keep": cs.relaxation_keep}
@@ -135,7 +140,9 @@ class CoupledAssembler:
         fixed, velocities, pressures = _fe_conditions(loaded, br.fe_mesh, fe_held)
         try:
             fe, dm = build_parts(br, self.material, self.params, density=self.de_density, fixed=fixed,
-                                 velocities=velocities, pressures=pressures, damping=self.damping)
+                                 velocities=velocities, pressures=pressures, damping=self.damping,
+                                 **self.fe_options,
+                                 surface=None if self.surface is None else self.surface[br.particle_index])
         except InputError as exc:
             raise InputError(f"{src}: {exc}") from None
         rebar = None
@@ -318,7 +325,8 @@ def make_adaptive(assembler: CoupledAssembler, checkpoint):
 
     core = AdaptiveCore(options, body_mesh=assembler.mesh, base_region=assembler.base_region, width=cs.layers * h,
                         elem_size=h, n_layers=cs.layers, material=assembler.material, tensile_strength=ft,
-                        rebuild=rebuild, covered=covered, converted=converted, source=src, strength_label=label)
+                        rebuild=rebuild, covered=covered, converted=converted, source=src, strength_label=label,
+                        fe_options=assembler.fe_options)
     core.events.append(f"adaptive core: an FE element converts when its largest principal stress passes "
                        f"{options.threshold:g} x {note}" + (f", {options.lookahead:g} check intervals ahead"
                                                             if options.lookahead > 0 else ""))

@@ -110,6 +110,30 @@ def dem_params(loaded: LoadedCase):
         raise InputError(str(exc)) from None
 
 
+def dem_surface(loaded: LoadedCase, params, x: np.ndarray, r: np.ndarray, fe_mesh=None) -> np.ndarray | None:
+    """The free-surface layer of the body (`femdem.dem.surface`) when ``params.surface_factor`` is not 1, else
+    None. The body: the packing's region (a packing file: the box of its spheres), joined by the FE mesh of a
+    coupled case (a sphere next to the FE part is not on a free face)."""
+    from femdem.dem.surface import box_inside, free_surface_spheres
+
+    if params.surface_factor == 1.0:
+        return None
+    pk = loaded.case.dem.packing
+    if pk.file is not None:
+        lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
+        in_packing = box_inside(lo, hi)
+    else:
+        in_packing = region_object(pk.region).contains
+    if fe_mesh is None:
+        return free_surface_spheres(x, r, in_packing)
+    from femdem.fem.locate import locate_points
+
+    def inside(p):
+        return in_packing(p) | (locate_points(fe_mesh, np.ascontiguousarray(p), tol=1e-6)[0] >= 0)
+
+    return free_surface_spheres(x, r, inside)
+
+
 def dem_packing(loaded: LoadedCase):
     """(x, r, volume) of the DEM region: the packing file, or a packing generated in the region."""
     from femdem.dem.packing import pack_region
@@ -265,9 +289,9 @@ def _body_bounds(loaded: LoadedCase, checkpoint, *, mesh=None, x=None, r=None):
 
 def _make_rebar(loaded: LoadedCase, bars, bounds, params=None, *, spheres=None, mesh=None, body_mesh=None):
     """A RebarDriver for `bars` (InputError messages prefixed with the case file)."""
+    from femdem.materials.builtin import TARGET_COMPRESSIVE_STRENGTH
     from femdem.reinforcement import BondParams, Reinforcement, SteelParams
     from femdem.solver.extras import RebarDriver
-    from femdem.materials.builtin import TARGET_COMPRESSIVE_STRENGTH
 
     spec = loaded.case.reinforcement
     fc = spec.compressive_strength or _calibrated(loaded, "compressive_strength", TARGET_COMPRESSIVE_STRENGTH)

@@ -108,6 +108,8 @@ class DEM(Section):
                             ge=1)
     rolling_stiffness: float | None = F(None, doc="beta_r of the moment transfer of intact links (0: free "
                                         "rotations)", ge=0)
+    surface_factor: float | None = F(None, doc="c: the links between two spheres of the body's free-surface "
+                                     "layer stand for c x their section (1: off; docs/dem-law.md)", ge=1)
     density: float | None = F(None, unit="kg/m^3", doc="concrete density; the DE density follows from the "
                               "packing's solid fraction", gt=0)
     damping: float = F(0.0, doc="Cundall local damping d (0 for dynamics, ~0.4 for quasi-static loading)", ge=0,
@@ -153,6 +155,9 @@ class FEM(Section):
                                    "case file")
     box: FEBox | None = F(None, doc="or a structured box mesh")
     element: Literal["hex8", "tet4"] = F("hex8", doc="element of a box mesh (tet4: 6 per cube)")
+    incompatible_modes: bool = F(False, doc="hex8 with Wilson-Taylor incompatible modes, condensed per element: "
+                                 "exact in pure bending, for members with few elements through their depth "
+                                 "(docs/fem.md)")
     young: float = F(30e9, unit="Pa", doc="Young's modulus E", gt=0)
     poisson: float = F(0.2, doc="Poisson's ratio nu", ge=0, lt=0.5)
     density: float = F(2400.0, unit="kg/m^3", doc="mass density rho", gt=0)
@@ -167,6 +172,8 @@ class FEM(Section):
             raise CaseRuleError("mesh", self.mesh, "give either `mesh` (a file) or `box`, not both")
         if self.mesh is not None and "element" in self.model_fields_set:
             raise CaseRuleError("element", self.element, "only applies to a box mesh (a file sets its own)")
+        if self.incompatible_modes and self.box is not None and self.element != "hex8":
+            raise CaseRuleError("incompatible_modes", True, f"only for hex8 elements (element = {self.element})")
         return self
 
 

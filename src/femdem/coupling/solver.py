@@ -153,12 +153,14 @@ class CoupledModel:
         return len(self.coupled)
 
 
-def build_parts(bridging: Bridging, material, params, *, density: float, **fe_kwargs) -> tuple[FEModel, DEMModel]:
+def build_parts(bridging: Bridging, material, params, *, density: float, surface=None,
+                **fe_kwargs) -> tuple[FEModel, DEMModel]:
     """The alpha-weighted FEModel on ``bridging.fe_mesh`` (`fe_kwargs`: BCs etc. of `femdem.fem.build_model`,
-    node indices of the kept mesh) and the (1 - alpha)-weighted DEMModel of ``bridging.particle_x``."""
+    node indices of the kept mesh) and the (1 - alpha)-weighted DEMModel of ``bridging.particle_x`` (`surface`:
+    its free-surface layer, `femdem.dem.model.build_model`)."""
     fe = build_fe_model(bridging.fe_mesh, material, node_alpha=bridging.node_alpha, **fe_kwargs)
     dem = build_dem_model(bridging.particle_x, bridging.particle_radius, params, density=density,
-                          particle_weight=bridging.particle_weight)
+                          particle_weight=bridging.particle_weight, surface=surface)
     from dataclasses import replace
 
     dem = replace(dem, link_weight=bridging.link_weight(dem.link_pairs, capped=True))

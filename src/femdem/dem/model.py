@@ -41,6 +41,7 @@ class DEMModel:
     particle_link_start, particle_link_entry : CSR particle -> link index (see module docstring)
     params : HentzParams
     density : DE density rho_DE [kg/m^3] (concrete density / solid fraction)
+    particle_surface : (n,) bool, the free-surface layer whose links carry ``params.surface_factor``, or None
     """
 
     particle_x0: np.ndarray
@@ -59,6 +60,7 @@ class DEMModel:
     particle_link_entry: np.ndarray
     params: HentzParams
     density: float
+    particle_surface: np.ndarray | None = None
 
     @property
     def n_particles(self) -> int:
@@ -120,7 +122,7 @@ def de_density(concrete_density: float, particle_radius: np.ndarray, region_volu
 
 def build_model(particle_x: np.ndarray, particle_radius: np.ndarray, params: HentzParams, *,
                 density: float, link_weight: np.ndarray | None = None,
-                particle_weight: np.ndarray | None = None) -> DEMModel:
+                particle_weight: np.ndarray | None = None, surface: np.ndarray | None = None) -> DEMModel:
     """Create links (gamma criterion) and the time-invariant model.
 
     Parameters
@@ -129,6 +131,8 @@ def build_model(particle_x: np.ndarray, particle_radius: np.ndarray, params: Hen
     params : HentzParams
     density : DE density rho_DE [kg/m^3] (see `de_density`)
     link_weight, particle_weight : optional bridging-domain weights (1 - alpha), default 1
+    surface : optional (n,) bool, the spheres of the free-surface layer (`femdem.dem.surface`): the links between
+        two of them stand for ``params.surface_factor`` times their section
     """
     x = np.ascontiguousarray(particle_x, dtype=np.float64)
     r = np.ascontiguousarray(particle_radius, dtype=np.float64)
@@ -137,8 +141,7 @@ def build_model(particle_x: np.ndarray, particle_radius: np.ndarray, params: Hen
     if np.any(r <= 0):
         raise InputError(f"packing: radius {r.min():g}: must be > 0")
     pairs, d0 = create_links(x, r, params.gamma)
-    rmin = np.minimum(r[pairs[:, 0]], r[pairs[:, 1]])
-    area = math.pi * rmin**2
+    area = link_section(params, r, pairs, surface)
     kn = params.young_de * area / d0
     ks = params.stiffness_ratio * kn
     mass = density * 4.0 / 3.0 * math.pi * r**3
@@ -153,16 +156,27 @@ def build_model(particle_x: np.ndarray, particle_radius: np.ndarray, params: Hen
         link_fn_max=params.tensile_strength * area, link_coh0=params.cohesion * area,
         link_weight=np.ones(len(d0)) if link_weight is None else np.ascontiguousarray(link_weight, dtype=np.float64),
         particle_link_start=start, particle_link_entry=entry, params=params, density=float(density),
+        particle_surface=None if surface is None else np.asarray(surface, bool).copy(),
     )
 
 
+def link_section(params: HentzParams, r: np.ndarray, pairs: np.ndarray, surface: np.ndarray | None) -> np.ndarray:
+    """S_int = pi min(R_a, R_b)^2 per link, times ``params.surface_factor`` between two spheres of `surface`."""
+    from femdem.dem.surface import surface_link_factor
+
+    area = math.pi * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]]) ** 2
+    factor = surface_link_factor(pairs, surface, params.surface_factor)
+    return area if factor is None else area * factor
+
+
 def with_params(model: DEMModel, params: HentzParams) -> DEMModel:
-    """The same packing and links with other law parameters (gamma must be unchanged)."""
+    """The same packing, links and free-surface layer with other law parameters."""
+    surface = model.particle_surface
     if params.gamma != model.params.gamma:
-        return build_model(model.particle_x0, model.particle_radius, params, density=model.density)
+        return build_model(model.particle_x0, model.particle_radius, params, density=model.density, surface=surface)
     r = model.particle_radius
     pairs = model.link_pairs
-    area = math.pi * np.minimum(r[pairs[:, 0]], r[pairs[:, 1]]) ** 2
+    area = link_section(params, r, pairs, surface)
     kn = params.young_de * area / model.link_d0
     kr = rolling_stiffness(params, kn, r, pairs)
     return replace(model, link_kn=kn, link_ks=params.stiffness_ratio * kn, link_kr=kr,

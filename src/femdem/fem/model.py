@@ -178,7 +178,7 @@ def _element_dt(shape_ke, shape_mass, rho) -> np.ndarray:
 
 def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(), velocities=(), forces=(),
                 pressures=(), damping: Damping | None = None, kernel: ForceKernel = ForceKernel.AUTO,
-                share: bool = True) -> FEModel:
+                share: bool = True, incompatible_modes: bool = False) -> FEModel:
     """Build an `FEModel`.
 
     Parameters
@@ -193,6 +193,9 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
         AUTO picks ELEMENT when there are at most half as many distinct shapes as elements.
     share : bool
         Let elements of identical shape share one gradient table (exact to 1e-12 of the mesh extent).
+    incompatible_modes : bool
+        hex8 with Wilson-Taylor incompatible modes, condensed per element (`femdem.fem.incompatible`): right in
+        bending with few elements across a member's depth.
 
     Raises
     ------
@@ -200,6 +203,8 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
         inverted or degenerate elements, alpha out of [0, 1], a node without mass, conflicting BCs.
     """
     require(isinstance(material, LinearElastic), "build_model: material must be a LinearElastic")
+    require(not incompatible_modes or mesh.elem_type.module.NAME == "hex8",
+            f"fem.incompatible_modes: only for hex8 elements (the mesh has {mesh.elem_type.module.NAME})")
     kernel = ForceKernel(kernel)
     damping = damping or Damping()
     node_x, elem_nodes, et = mesh.node_x, mesh.elem_nodes, mesh.elem_type
@@ -235,6 +240,7 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
         if len(weighted):
             # alpha-weighted elements get their own rows in the shape tables
             new = len(shape_elem) + np.arange(len(weighted))
+            shape_elem = np.concatenate([shape_elem, weighted])     # each shape's representative element
             shape_grad = np.concatenate([shape_grad, shape_grad[elem_shape[weighted]]])
             shape_wdetj = np.concatenate([shape_wdetj, shape_wdetj[elem_shape[weighted]]
                                           * elem_qp_alpha[weighted]])
@@ -252,7 +258,12 @@ def build_model(mesh: Mesh, material: LinearElastic, *, node_alpha=None, fixed=(
     counts = np.bincount(elem_shape, minlength=len(shape_wdetj))
     shape_mass /= np.maximum(counts, 1)[:, None]
     lam, mu = material.lame_lambda, material.shear_modulus
-    shape_ke = shape_stiffness(shape_grad, shape_wdetj, lam, mu)
+    if incompatible_modes:
+        from femdem.fem.incompatible import condensed_stiffness
+
+        shape_ke = condensed_stiffness(node_x[elem_nodes[shape_elem]], shape_grad, shape_wdetj, lam, mu)
+    else:
+        shape_ke = shape_stiffness(shape_grad, shape_wdetj, lam, mu)
     elem_dt = np.ascontiguousarray(_element_dt(shape_ke, shape_mass, material.density)[elem_shape])
     if kernel == ForceKernel.AUTO:
         kernel = ForceKernel.ELEMENT if 2 * len(shape_ke) <= n_elems else ForceKernel.ASSEMBLED

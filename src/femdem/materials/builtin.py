@@ -23,3 +23,22 @@ DEFAULT_DENSITY = 2400.0
 #: the macroscopic targets of that calibration [Pa] and [-]
 TARGET_YOUNG, TARGET_POISSON = 34e9, 0.2
 TARGET_TENSILE_STRENGTH, TARGET_COMPRESSIVE_STRENGTH = 3.2e6, 38e6
+
+#: the same targets calibrated with the free-surface correction (`femdem.dem.surface`) and E measured on a gauge
+#: over the specimen's middle, the output of
+#:     femdem calibrate --young 34e9 --poisson 0.2 --tensile-strength 3.2e6 --compressive-strength 38e6 \
+#:         --surface-factor auto --modulus gauge --out p.toml
+#: (c from the size-independence condition on the full specimen and its half-width twin; achieved E 34.0 GPa,
+#: nu 0.1998, f_t 3.19 MPa, f_c 37.6 MPa): `examples/params/c30_surface.toml`, the set for members with few spheres
+#: across (docs/bending.md).
+SURFACE_PARAMS = HentzParams(young_de=22282622284.607708, stiffness_ratio=0.21665984555362983,
+                             tensile_strength=2056155.3610193036, cohesion=5306565.838773338,
+                             friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
+                             softening=5.0, gamma=1.5, rolling_stiffness=0.2, surface_factor=2.768080352265708)
+#: the first free-surface set, E between the platens (`femdem calibrate ... --surface-factor auto`):
+#: `examples/params/c30_surface_platens.toml`, with which the 8 m/s slab of docs/adaptive.md was run
+SURFACE_PLATENS_PARAMS = HentzParams(young_de=24254616660.731213, stiffness_ratio=0.21363033369473922,
+                                     tensile_strength=2079040.108901083, cohesion=5309857.586849559,
+                                     friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
+                                     softening=5.0, gamma=1.5, rolling_stiffness=0.2,
+                                     surface_factor=2.551816358185447)

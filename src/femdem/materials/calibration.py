@@ -21,13 +21,14 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import numpy as np
 from scipy.optimize import brentq
 
 from femdem.dem.laws.hentz import HentzParams
 from femdem.dem.model import DEMModel, with_params
 from femdem.errors import InputError
 from femdem.materials.concrete import Concrete
-from femdem.materials.virtual_tests import Specimen, elastic_static, uniaxial_test
+from femdem.materials.virtual_tests import Specimen, elastic_static, make_specimen, uniaxial_test
 
 TENSION_RATE = 0.1       # [1/s] default quasi-static strain rates of the uniaxial protocol
 COMPRESSION_RATE = 1.0
@@ -50,7 +51,7 @@ class CalibrationResult:
 
 
 def calibrate_elastic(model: DEMModel, spec: Specimen, young: float, poisson: float,
-                      log=print) -> tuple[float, float]:
+                      log=print, modulus: str = "platens") -> tuple[float, float]:
     """(E_DE, alpha) giving the target E and nu on this packing (static solves).
 
     E_DE is returned for the model's own E_DE scale: E is proportional to E_DE at fixed alpha.
@@ -61,7 +62,7 @@ def calibrate_elastic(model: DEMModel, spec: Specimen, young: float, poisson: fl
     def nu_of(alpha):
         if alpha not in cache:
             m = with_params(model, replace(p0, stiffness_ratio=alpha))
-            cache[alpha] = elastic_static(m, spec)
+            cache[alpha] = elastic_static(m, spec, modulus)
         return cache[alpha][1]
 
     lo, hi = 0.0, 1.0
@@ -71,10 +72,66 @@ def calibrate_elastic(model: DEMModel, spec: Specimen, young: float, poisson: fl
                          f"for alpha = K_s/K_n in [0, 1]")
     alpha = brentq(lambda a: nu_of(a) - poisson, lo, hi, xtol=1e-4, rtol=1e-6)
     young_trial, _ = cache[alpha] if alpha in cache else elastic_static(
-        with_params(model, replace(p0, stiffness_ratio=alpha)), spec)
+        with_params(model, replace(p0, stiffness_ratio=alpha)), spec, modulus)
     young_de = p0.young_de * young / young_trial
     log(f"elastic: alpha = {alpha:.4f}, E_DE = {young_de:.4g} Pa ({len(cache)} static solves)")
     return young_de, alpha
+
+
+def specimen_surface(x: np.ndarray, r: np.ndarray, lo: np.ndarray, hi: np.ndarray) -> np.ndarray:
+    """The free-surface layer of a prismatic specimen along z: its lateral faces (the platens' layers are held)."""
+    from femdem.dem.surface import box_inside, free_surface_spheres
+
+    far = 1e3 * float(np.max(np.asarray(hi) - np.asarray(lo)))
+    return free_surface_spheres(x, r, box_inside([lo[0], lo[1], lo[2] - far], [hi[0], hi[1], hi[2] + far]))
+
+
+def surface_factor_for_size_independence(params, x, r, lo, hi, *, seed: int = 1, log=print,
+                                         bracket=(1.0, 8.0), modulus: str = "platens") -> tuple[float, dict]:
+    """c (`HentzParams.surface_factor`) with which the static modulus of the specimen (x, r in [lo, hi]) equals that
+    of a prism packed alike with half its width and depth (the same radii, height and `seed`): the one condition
+    that the network's modulus does not depend on how many spheres a member has across (`femdem.dem.surface`).
+    Returns (c, {"young_full", "young_half", "spheres_half"} at c)."""
+    from femdem.dem.model import build_model
+    from femdem.dem.packing import pack_region
+    from femdem.dem.regions import Box
+
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    size = hi - lo
+    half_hi = lo + np.array([size[0] / 2, size[1] / 2, size[2]])
+    rm = float(r.mean())
+    spread = float((r.max() - r.min()) / (r.max() + r.min()))
+    pk = pack_region(Box(lo, half_hi), rm, round(spread, 2), seed=seed)
+    xh, rh = pk.particle_x, pk.particle_radius
+    cases = [(x, r, lo, hi), (xh, rh, lo, half_hi)]
+    models = [build_model(xi, ri, params, density=1.0, surface=specimen_surface(xi, ri, l, h))
+              for xi, ri, l, h in cases]
+    specs = [make_specimen(xi, ri, l, h) for xi, ri, l, h in cases]
+    seen = {}
+
+    def moduli(c):
+        if c not in seen:
+            p = replace(params, surface_factor=float(c))
+            seen[c] = [elastic_static(with_params(m, p), s, modulus)[0] for m, s in zip(models, specs)]
+            log(f"surface factor {c:.4g}: E = {seen[c][0]:.4g} Pa ({len(x)} spheres), {seen[c][1]:.4g} Pa "
+                f"(half width, {len(xh)} spheres)")
+        return seen[c]
+
+    def gap(c):
+        e_full, e_half = moduli(c)
+        return e_half / e_full - 1.0
+
+    a, b = bracket
+    if gap(a) >= 0.0:
+        c = a
+    elif gap(b) <= 0.0:
+        raise InputError(f"surface factor: the half-width prism stays softer up to c = {b:g} "
+                         f"(E {seen[b][1]:.4g} against {seen[b][0]:.4g} Pa); the packing's surface layer is not "
+                         "what femdem.dem.surface assumes")
+    else:
+        c = float(brentq(gap, a, b, xtol=1e-3, rtol=1e-4))
+    e_full, e_half = moduli(c)
+    return c, {"young_full": e_full, "young_half": e_half, "spheres_half": len(xh)}
 
 
 def run_pair(model: DEMModel, spec: Specimen, *, tension_rate=TENSION_RATE, compression_rate=COMPRESSION_RATE,
@@ -87,9 +144,10 @@ def run_pair(model: DEMModel, spec: Specimen, *, tension_rate=TENSION_RATE, comp
 
 
 def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float = 0.02, max_iter: int = 8,
-              log=print, progress=None) -> CalibrationResult:
-    """Identify E_DE, alpha, t and C_0 on `model`'s packing (phi_i, phi_c, zeta, gamma kept from model.params)."""
-    young_de, alpha = calibrate_elastic(model, spec, targets.young, targets.poisson, log=log)
+              log=print, progress=None, modulus: str = "platens") -> CalibrationResult:
+    """Identify E_DE, alpha, t and C_0 on `model`'s packing (phi_i, phi_c, zeta, gamma kept from model.params);
+    E as `modulus` measures it (`virtual_tests.MODULI`)."""
+    young_de, alpha = calibrate_elastic(model, spec, targets.young, targets.poisson, log=log, modulus=modulus)
     p = replace(model.params, young_de=young_de, stiffness_ratio=alpha)
     ratio_target = targets.compressive_strength / targets.tensile_strength
     # start from strengths proportional to the targets; q = C0/t starts at the target ratio
@@ -108,9 +166,10 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
             f"f_c = {com.strength:.4g} Pa, f_c/f_t = {ratio:.3f} (target {ratio_target:.3f})")
         err_t = ten.strength / targets.tensile_strength - 1.0
         err_c = com.strength / targets.compressive_strength - 1.0
-        err_e = com.young_modulus / targets.young - 1.0
+        young_test = com.young_modulus_gauge if modulus == "gauge" else com.young_modulus
+        err_e = young_test / targets.young - 1.0
         err_nu = com.poisson_ratio / targets.poisson - 1.0
-        log(f"  E = {com.young_modulus:.4g} Pa ({100 * err_e:+.2f} %), nu = {com.poisson_ratio:.4f} "
+        log(f"  E = {young_test:.4g} Pa ({100 * err_e:+.2f} %), nu = {com.poisson_ratio:.4f} "
             f"({100 * err_nu:+.2f} %)")
         if abs(err_t) < tol and abs(err_c) < tol and abs(err_e) < tol and abs(err_nu) < tol:
             converged = True
@@ -118,10 +177,11 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
         if abs(err_e) >= tol or abs(err_nu) >= tol:
             # the quasi-static test measures slightly other elastic values than the static solve (finite strain
             # rate, measurement window): shift the static targets by the observed offsets and solve again
-            e_static, nu_static = elastic_static(with_params(model, p), spec)
-            young_aim = targets.young * e_static / com.young_modulus
+            e_static, nu_static = elastic_static(with_params(model, p), spec, modulus)
+            young_aim = targets.young * e_static / young_test
             nu_aim = targets.poisson - (com.poisson_ratio - nu_static)
-            young_de, alpha = calibrate_elastic(with_params(model, p), spec, young_aim, nu_aim, log=log)
+            young_de, alpha = calibrate_elastic(with_params(model, p), spec, young_aim, nu_aim, log=log,
+                                                modulus=modulus)
             p = replace(p, young_de=young_de, stiffness_ratio=alpha)
         # f_t scales with t at fixed q
         t_new = t * targets.tensile_strength / ten.strength
@@ -138,6 +198,6 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
                              f"is beyond this law on this packing (largest ratio reached {best_ratio:.2f}, with "
                              f"C0/t = {q:.3g}); raise the friction angle or use rolling resistance")
         t, q = t_new, q_new
-    achieved = {"young_modulus": com.young_modulus, "poisson_ratio": com.poisson_ratio,
+    achieved = {"young_modulus": young_test, "poisson_ratio": com.poisson_ratio,
                 "tensile_strength": ten.strength, "compressive_strength": com.strength}
     return CalibrationResult(params=p, targets=targets, achieved=achieved, history=history, converged=converged)

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 
@@ -26,6 +27,13 @@ def register(sub, add_common):
     p.add_argument("--rolling-stiffness", type=float, default=0.2,
                    help="beta_r of the moment transfer of intact links, K_r = beta_r K_n R_a R_b (default 0.2; "
                    "0 frees the rotations, which saturates f_c/f_t near 8)")
+    p.add_argument("--surface-factor", default="1", metavar="C|auto",
+                   help="c of the free-surface layer's links (femdem.dem.surface): 'auto' finds the c with which "
+                   "the modulus does not depend on the specimen's size, so that members with few spheres across "
+                   "(slabs in bending) have the calibrated E; default 1 (off)")
+    p.add_argument("--modulus", choices=("platens", "gauge"), default="platens",
+                   help="how E is measured: 'platens' (the specimen's length change, default) or 'gauge' (the "
+                   "axial strain of its middle, as an extensometer; the end zones at the platens do not enter)")
     p.add_argument("--quick", action="store_true", help="the small quick specimen (tests)")
     p.add_argument("--out", required=True, metavar="PARAMS.toml", help="output parameter file")
     add_common(p)
@@ -36,11 +44,15 @@ def run(args) -> int:
     from femdem.dem.laws.hentz import HentzParams
     from femdem.dem.model import build_model, de_density
     from femdem.errors import InputError
-    from femdem.materials.calibration import calibrate
+    from femdem.materials.calibration import (
+        calibrate,
+        specimen_surface,
+        surface_factor_for_size_independence,
+    )
     from femdem.materials.concrete import Concrete
     from femdem.materials.params_file import write_params
-    from femdem.materials.virtual_tests import make_specimen
     from femdem.materials.specimen import default_specimen, load_specimen
+    from femdem.materials.virtual_tests import make_specimen
 
     targets = Concrete(young=args.young, poisson=args.poisson, tensile_strength=args.tensile_strength,
                        compressive_strength=args.compressive_strength, density=args.density)
@@ -55,13 +67,31 @@ def run(args) -> int:
                         cohesion=targets.compressive_strength, friction_angle=math.radians(args.friction_angle),
                         contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
                         gamma=args.gamma, rolling_stiffness=args.rolling_stiffness)
+    surface_auto = args.surface_factor == "auto"
+    if not surface_auto:
+        try:
+            factor = float(args.surface_factor)
+        except ValueError:
+            raise InputError(f"--surface-factor = {args.surface_factor!r}: must be a number >= 1 or 'auto'") from None
+        if not (factor >= 1.0 and math.isfinite(factor)):
+            raise InputError(f"--surface-factor = {args.surface_factor}: must be >= 1 or 'auto'")
+        start = replace(start, surface_factor=factor)
     t0 = time.perf_counter()
     x, r, lo, hi = load_specimen(args.pack) if args.pack else default_specimen(args.quick)
-    model = build_model(x, r, start, density=de_density(targets.density, r, float((hi - lo).prod())))
+    surface = specimen_surface(x, r, lo, hi)
+    surface_info = {}
+    if surface_auto:
+        factor, surface_info = surface_factor_for_size_independence(start, x, r, lo, hi, modulus=args.modulus,
+                                                                    log=lambda s: print(s, flush=True))
+        start = replace(start, surface_factor=factor)
+        print(f"surface factor c = {factor:.4g}: the half-width prism's modulus is that of the specimen")
+    model = build_model(x, r, start, density=de_density(targets.density, r, float((hi - lo).prod())),
+                        surface=surface)
     spec = make_specimen(x, r, lo, hi)
     print(f"specimen: {model.n_particles} spheres, {model.n_links} links (gamma = {args.gamma:g}, "
-          f"coordination {model.coordination:.2f})")
-    result = calibrate(model, spec, targets, log=lambda s: print(s, flush=True))
+          f"coordination {model.coordination:.2f}; {int(surface.sum())} in the free-surface layer, "
+          f"surface factor {start.surface_factor:.4g})")
+    result = calibrate(model, spec, targets, log=lambda s: print(s, flush=True), modulus=args.modulus)
     seconds = time.perf_counter() - t0
     print(f"{'':22s}{'target':>14s}{'achieved':>14s}{'error':>9s}")
     for name, target, achieved, err in result.table():
@@ -74,6 +104,8 @@ def run(args) -> int:
     info.update({f"achieved_{k}": a for k, _, a, _ in result.table()})
     info.update({"n_particles": model.n_particles, "seconds": seconds, "converged": result.converged,
                  "pack": str(args.pack) if args.pack else ("default quick" if args.quick else "default")})
+    info.update({f"surface_{k}": v for k, v in surface_info.items()})
+    info["modulus"] = args.modulus
     write_params(out, result.params, targets.density, calibration=info,
                  comment="femdem micro parameters (femdem calibrate); SI units, angles in degrees")
     print(f"wrote {out}")

@@ -12,6 +12,7 @@ Layout (SI units; angles in degrees, as engineers quote them)::
     softening = 5.0                  # zeta [-]
     gamma = 1.5                      # interaction range [-]
     rolling_stiffness = 0.2          # beta_r of the moment transfer [-] (0: free rotations)
+    surface_factor = 1.0             # c of the free-surface layer's links [-] (1: off; femdem.dem.surface)
     density = 2400.0                 # concrete density [kg/m^3] (the DE density follows from the packing)
 
     [calibration]                    # informational: targets and achieved values
@@ -31,7 +32,7 @@ from femdem.errors import InputError
 DEM_KEYS = {
     "young_de": float, "stiffness_ratio": float, "tensile_strength": float, "cohesion": float,
     "friction_angle_deg": float, "contact_friction_angle_deg": float, "softening": float, "gamma": float,
-    "rolling_stiffness": float, "density": float,
+    "rolling_stiffness": float, "surface_factor": float, "density": float,
 }
 REQUIRED = ("young_de", "stiffness_ratio", "tensile_strength", "cohesion")
 
@@ -43,7 +44,7 @@ def params_to_dict(params: HentzParams, density: float) -> dict:
         "friction_angle_deg": round(math.degrees(params.friction_angle), 12),
         "contact_friction_angle_deg": round(math.degrees(params.contact_friction_angle), 12),
         "softening": params.softening, "gamma": params.gamma, "rolling_stiffness": params.rolling_stiffness,
-        "density": density,
+        "surface_factor": params.surface_factor, "density": density,
     }
 
 
@@ -59,7 +60,7 @@ def params_from_dict(d: dict, source: str = "params") -> tuple[HentzParams, floa
         if key not in d:
             raise InputError(f"{source}: dem.{key} is missing")
     kwargs = {k: float(d[k]) for k in ("young_de", "stiffness_ratio", "tensile_strength", "cohesion") }
-    for k in ("softening", "gamma", "rolling_stiffness"):
+    for k in ("softening", "gamma", "rolling_stiffness", "surface_factor"):
         if k in d:
             kwargs[k] = float(d[k])
     for k in ("friction_angle", "contact_friction_angle"):

@@ -67,9 +67,16 @@ def _strain_slopes(x0: np.ndarray, du: np.ndarray) -> np.ndarray:
     return np.array([np.polyfit(x0[:, k], du[:, k], 1)[0] for k in range(3)])
 
 
-def elastic_mode(model: DEMModel, spec: Specimen) -> tuple[float, float, np.ndarray]:
+#: how a test's axial strain is measured: between the platens (the specimen's length change) or on a gauge over
+#: its middle (the interior spheres' axial displacement gradient, as an extensometer on the middle of a lab
+#: specimen), which the end zones at the platens do not enter
+MODULI = ("platens", "gauge")
+
+
+def elastic_mode(model: DEMModel, spec: Specimen, modulus: str = "platens") -> tuple[float, float, np.ndarray]:
     """Static elastic response to a unit axial strain: (E, nu, u) with u (n, 6) the displacement and rotation
-    of every sphere per unit strain. One sparse linear solve of the intact link network (no dynamics).
+    of every sphere per unit strain. One sparse linear solve of the intact link network (no dynamics). E is the
+    stress over the strain `modulus` measures (`MODULI`).
 
     The platen spheres take u_z = (z - z_mid) (the same field the quasi-static test prescribes) and are free
     across; a weak spring (1e-10 of the mean diagonal) on every DOF removes the rigid modes across the axis.
@@ -86,7 +93,10 @@ def elastic_mode(model: DEMModel, spec: Specimen) -> tuple[float, float, np.ndar
     stress = 0.5 * (f[6 * spec.top + 2].sum() - f[6 * spec.bottom + 2].sum()) / spec.area
     u = u.reshape(-1, 6)
     e = _strain_slopes(x[spec.interior], u[spec.interior, :3])
-    return float(stress), float(-0.5 * (e[0] + e[1]) / e[2]), u
+    if modulus not in MODULI:
+        raise InputError(f"modulus = {modulus!r}: must be one of {', '.join(MODULI)}")
+    young = stress if modulus == "platens" else stress / e[2]
+    return float(young), float(-0.5 * (e[0] + e[1]) / e[2]), u
 
 
 #: dofs from which `solve_network` uses algebraic multigrid instead of a direct factorisation
@@ -94,10 +104,10 @@ AMG_FROM_DOFS = 6000
 
 
 def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, particle_x: np.ndarray, *,
-                  method: str = "auto", rtol: float = 1e-10) -> np.ndarray:
+                  load: np.ndarray | None = None, method: str = "auto", rtol: float = 1e-10) -> np.ndarray:
     """The static displacement u (6 n,) of a link network of stiffness `K` (6 dofs per sphere) with the dofs
-    `fixed` at `u_fixed` and no other load; a weak spring (1e-10 of the mean diagonal) on every dof removes the
-    rigid modes the held dofs leave.
+    `fixed` at `u_fixed` and the forces `load` (6 n,) on the others (none by default); a weak spring (1e-10 of
+    the mean diagonal) on every dof removes the rigid modes the held dofs leave.
 
     ``direct``: SuperLU on the free dofs (exact; its fill grows fast with a 3D packing: 17 s and 0.86 GB for
     3 928 spheres here, ~340 s and 5 GB for 14 000). ``amg``: conjugate gradients preconditioned by pyamg's
@@ -116,7 +126,10 @@ def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, partic
         free = np.setdiff1d(np.arange(N), fixed)
         K = K.tocsc()
         Kff = (K[free][:, free] + reg * sp.identity(len(free), format="csc")).tocsc()
-        u[free] = spla.spsolve(Kff, -K[free][:, fixed] @ u_fixed)
+        rhs = -K[free][:, fixed] @ u_fixed
+        if load is not None:
+            rhs = rhs + load[free]
+        u[free] = spla.spsolve(Kff, rhs)
         return u
     import pyamg
 
@@ -127,6 +140,8 @@ def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, partic
     keep = sp.diags(1.0 - held)
     A = (keep @ K @ keep + sp.diags(scale) + reg * sp.identity(N)).tobsr(blocksize=(6, 6))
     b = -(K @ u)
+    if load is not None:
+        b += load
     b[fixed] = (scale[fixed] + reg) * u_fixed
     c = particle_x.mean(axis=0)
     B = np.zeros((len(particle_x), 6, 6))
@@ -145,9 +160,9 @@ def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, partic
     return u
 
 
-def elastic_static(model: DEMModel, spec: Specimen) -> tuple[float, float]:
+def elastic_static(model: DEMModel, spec: Specimen, modulus: str = "platens") -> tuple[float, float]:
     """E and nu of the intact link network by one linear static solve (see `elastic_mode`)."""
-    young, nu, _ = elastic_mode(model, spec)
+    young, nu, _ = elastic_mode(model, spec, modulus)
     return young, nu
 
 
@@ -166,6 +181,8 @@ class UniaxialResult:
     young_modulus: float
     poisson_ratio: float
     steps: int
+    #: E from the interior's axial strain over the same window (`MODULI`: "gauge")
+    young_modulus_gauge: float = math.nan
     peak_damage: np.ndarray = field(repr=False, default=None)
     peak_x: np.ndarray = field(repr=False, default=None)
     final_damage: np.ndarray = field(repr=False, default=None)
@@ -226,15 +243,16 @@ def uniaxial_test(model: DEMModel, spec: Specimen, mode: str, *, strain_rate: fl
             break
     strain_arr, stress_arr = np.array(strains), np.array(stresses)
     window = (0.1, 0.4) if mode == "tension" else (0.02, 0.10)
-    young, nu = _elastic_window(strain_arr, stress_arr, peak_at, interior, x_int0, sign, window)
+    young, nu, gauge = _elastic_window(strain_arr, stress_arr, peak_at, interior, x_int0, sign, window)
     return UniaxialResult(mode=mode, strain_rate=strain_rate, dt=dt, dt_critical=solver.dt_critical, strain=strain_arr, stress=stress_arr,
                           strength=peak, peak_strain=float(abs(strain_arr[peak_at])), young_modulus=young,
-                          poisson_ratio=nu, steps=step, peak_damage=peak_damage, peak_x=peak_x,
+                          poisson_ratio=nu, steps=step, young_modulus_gauge=gauge, peak_damage=peak_damage, peak_x=peak_x,
                           final_damage=solver.link_damage(), final_x=s.particle_x.copy())
 
 
 def _elastic_window(strain, stress, peak_at, interior, x_int0, sign, window):
-    """E and nu from the records between window[0] and window[1] times the peak stress on the rising branch."""
+    """E (platens), nu and E (gauge: the interior's axial strain) from the records between window[0] and
+    window[1] times the peak stress on the rising branch."""
     rising = sign * stress[: peak_at + 1]
     peak = rising.max()
     lo = int(np.argmax(rising >= window[0] * peak))
@@ -246,4 +264,6 @@ def _elastic_window(strain, stress, peak_at, interior, x_int0, sign, window):
     du = interior[hi] - interior[lo]
     e = _strain_slopes(x_int0, du)
     nu = float(-0.5 * (e[0] + e[1]) / e[2]) if e[2] != 0 else math.nan
-    return young, nu
+    eps_gauge = np.array([np.polyfit(x_int0[:, 2], interior[k][:, 2], 1)[0] for k in range(lo, hi + 1)])
+    gauge = float(np.polyfit(eps_gauge, stress[window], 1)[0])
+    return young, nu, gauge

@@ -291,6 +291,10 @@ class DEMPart:
         m = self.solver.model
         text = (f"DEM: {m.n_particles} spheres, {m.n_links} links (coordination {m.coordination:.2f}), "
                 f"stable step {self.dt_critical:.4g} s")
+        if m.particle_surface is not None:
+            layer = m.particle_surface[m.link_pairs[:, 0]] & m.particle_surface[m.link_pairs[:, 1]]
+            text += (f"; free-surface layer: {int(m.particle_surface.sum())} spheres, {int(layer.sum())} links "
+                     f"with {m.params.surface_factor:.4g} x their section")
         return text + (f"; {self.rebar.describe()}" if self.rebar is not None else "")
 
 

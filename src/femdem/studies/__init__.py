@@ -17,4 +17,5 @@ STUDIES = {
     "slab": "femdem.studies.slab",
     "pullout": "femdem.studies.pullout",
     "adaptive": "femdem.studies.adaptive",
+    "bending": "femdem.studies.bending",
 }

@@ -48,12 +48,12 @@ DESCRIPTION = "rock impact on a concrete slab: coupled FE/DE against pure DEM (s
 FULL = {"length": 2.0, "width": 1.4, "thickness": 0.08, "radius": 4e-3, "spread": 0.25, "seed": 1,
         "elem_size": 0.02, "impactor_radius": 0.04, "impactor_density": 2700.0, "speed": 5.0,
         "core_factor": 1.0, "layers": 2, "multiplier": "exact", "duration": 1.5e-3, "support": 0.02, "frames": 10,
-        "substeps": 1}
+        "substeps": 1, "params": ""}
 #: the test version: a 0.4 x 0.2 x 0.04 m slab of about 17 000 spheres, 0.2 ms
 QUICK = {"length": 0.4, "width": 0.2, "thickness": 0.04, "radius": 3e-3, "spread": 0.25, "seed": 1,
          "elem_size": 0.01, "impactor_radius": 0.015, "impactor_density": 2700.0, "speed": 8.0,
          "core_factor": 1.0, "layers": 2, "multiplier": "exact", "duration": 2e-4, "support": 0.01, "frames": 4,
-         "substeps": 1}
+         "substeps": 1, "params": ""}
 
 
 def demo_case() -> dict:
@@ -86,6 +86,12 @@ def check_options(out: dict) -> dict:
         raise InputError(f"--set layers={out['layers']} / frames={out['frames']}: layers must be >= 0, frames >= 1")
     if out["thickness"] < 4 * out["radius"]:
         raise InputError(f"--set thickness={out['thickness']:g}: must be >= 4 radius (two sphere layers)")
+    if out["params"]:
+        from femdem.materials.params_file import read_params
+
+        path = Path(out["params"]).expanduser().resolve()
+        read_params(path)                  # a missing or bad file: one line before any packing
+        out["params"] = str(path)
     return out
 
 
@@ -98,6 +104,8 @@ def slab_case(opts: dict, kind: str, packing: str | None = None) -> dict:
     cx, cy = round(0.5 * L, 9), round(0.5 * W, 9)
     gap = 0.05 * r
     case: dict = {"dem": {"packing": {}}}
+    if opts.get("params"):
+        case["dem"]["params"] = opts["params"]      # both models' DEM micro parameters (PARAMS.toml)
     if packing is not None:
         case["dem"]["packing"]["file"] = packing
     else:

@@ -68,7 +68,10 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
 
     outdir = Path(outdir)
     volume = float(np.prod(hi - lo))
-    model = build_model(x, r, params, density=de_density(density, r, volume))
+    from femdem.materials.calibration import specimen_surface
+
+    surface = specimen_surface(x, r, lo, hi) if params.surface_factor != 1.0 else None   # as calibration has it
+    model = build_model(x, r, params, density=de_density(density, r, volume), surface=surface)
     spec = make_specimen(x, r, lo, hi)
     t0 = time.perf_counter()
     with progress_bar(0, "uniaxial tension") as bar:
@@ -77,6 +80,7 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
         com = uniaxial_test(model, spec, "compression", strain_rate=compression_rate, damping=damping, progress=bar)
     summary = {
         "young_modulus": com.young_modulus,
+        "young_modulus_gauge": com.young_modulus_gauge,      # the interior's axial strain (calibrate --modulus)
         "poisson_ratio": com.poisson_ratio,
         "tensile_strength": ten.strength,
         "compressive_strength": com.strength,
@@ -101,7 +105,8 @@ def uniaxial_study(outdir, x, r, lo, hi, params: HentzParams, density: float, *,
                    "friction_angle_deg": math.degrees(params.friction_angle),
                    "contact_friction_angle_deg": math.degrees(params.contact_friction_angle),
                    "softening": params.softening, "gamma": params.gamma,
-                   "rolling_stiffness": params.rolling_stiffness, "density": density},
+                   "rolling_stiffness": params.rolling_stiffness, "surface_factor": params.surface_factor,
+                   "density": density},
     }
     if rate_check:
         with progress_bar(0, "tension at half rate") as bar:

@@ -83,6 +83,9 @@ class HentzParams:
     rolling_stiffness : float
         beta_r [-] of the optional moment transfer (rolling and twisting resistance) of intact links,
         K_r = beta_r K_n R_a R_b [N m/rad]; 0 (default) leaves the rotations free as in Hentz 2004.
+    surface_factor : float
+        c [-], >= 1: a link between two spheres of a free-surface layer stands for c times its section (stiffnesses
+        and strengths), for the band of material the layer lacks (`femdem.dem.surface`); 1 (default): off.
     """
 
     young_de: float
@@ -94,6 +97,7 @@ class HentzParams:
     softening: float = 5.0
     gamma: float = 1.5
     rolling_stiffness: float = 0.0
+    surface_factor: float = 1.0
 
     def __post_init__(self):
         checks = [
@@ -106,6 +110,7 @@ class HentzParams:
             ("softening", self.softening > 0, "must be > 0"),
             ("gamma", self.gamma >= 1.0, "must be >= 1"),
             ("rolling_stiffness", self.rolling_stiffness >= 0.0, "must be >= 0"),
+            ("surface_factor", 1.0 <= self.surface_factor < math.inf, "must be >= 1 and finite"),
         ]
         for name, ok, rule in checks:
             value = getattr(self, name)
