@@ -48,12 +48,12 @@ DESCRIPTION = "rock impact on a concrete slab: coupled FE/DE against pure DEM (s
 FULL = {"length": 2.0, "width": 1.4, "thickness": 0.08, "radius": 4e-3, "spread": 0.25, "seed": 1,
         "elem_size": 0.02, "impactor_radius": 0.04, "impactor_density": 2700.0, "speed": 5.0,
         "core_factor": 1.0, "layers": 2, "multiplier": "exact", "duration": 1.5e-3, "support": 0.02, "frames": 10,
-        "substeps": 1, "params": ""}
+        "substeps": 1, "params": "", "incompatible_modes": False}
 #: the test version: a 0.4 x 0.2 x 0.04 m slab of about 17 000 spheres, 0.2 ms
 QUICK = {"length": 0.4, "width": 0.2, "thickness": 0.04, "radius": 3e-3, "spread": 0.25, "seed": 1,
          "elem_size": 0.01, "impactor_radius": 0.015, "impactor_density": 2700.0, "speed": 8.0,
          "core_factor": 1.0, "layers": 2, "multiplier": "exact", "duration": 2e-4, "support": 0.01, "frames": 4,
-         "substeps": 1, "params": ""}
+         "substeps": 1, "params": "", "incompatible_modes": False}
 
 
 def demo_case() -> dict:
@@ -119,6 +119,8 @@ def slab_case(opts: dict, kind: str, packing: str | None = None) -> dict:
     if kind == "coupled":
         case["fem"] = {"box": {"lo": [0.0, 0.0, 0.0], "hi": [L, W, T], "elem_size": opts["elem_size"]},
                        "young": 34e9, "poisson": 0.2, "density": 2400.0}
+        if opts.get("incompatible_modes"):
+            case["fem"]["incompatible_modes"] = True
         case["coupling"] = {"layers": opts["layers"], "multiplier": opts["multiplier"],
                             "core_factor": opts["core_factor"]}
         if opts.get("substeps", 1) != 1:
