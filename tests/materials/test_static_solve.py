@@ -33,6 +33,19 @@ def test_amg_gives_the_direct_solve(specimen, monkeypatch):
     assert 2.0e10 < E_d < 5.0e10 and 0.1 < nu_d < 0.3        # the built-in concrete, as calibrated
 
 
+def test_amg_is_bitwise_reproducible(specimen, monkeypatch):
+    """pyamg's setup draws random vectors: the same system solved twice gives the same bits, and numpy's global
+    generator is left as it was."""
+    model, spec = specimen
+    monkeypatch.setattr(vt, "AMG_FROM_DOFS", 0)
+    np.random.seed(7)
+    before = np.random.get_state()[1].copy()
+    u1 = vt.elastic_mode(model, spec)[2]
+    u2 = vt.elastic_mode(model, spec)[2]
+    np.testing.assert_array_equal(u1, u2)
+    np.testing.assert_array_equal(np.random.get_state()[1], before)
+
+
 def test_unknown_method():
     with pytest.raises(InputError, match="method"):
         vt.solve_network(None, np.arange(1), np.zeros(1), np.zeros((1, 3)), method="qr")

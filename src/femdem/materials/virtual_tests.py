@@ -81,6 +81,21 @@ def elastic_mode(model: DEMModel, spec: Specimen, modulus: str = "platens") -> t
     The platen spheres take u_z = (z - z_mid) (the same field the quasi-static test prescribes) and are free
     across; a weak spring (1e-10 of the mean diagonal) on every DOF removes the rigid modes across the axis.
     """
+    if modulus not in MODULI:
+        raise InputError(f"modulus = {modulus!r}: must be one of {', '.join(MODULI)}")
+    stress, e, u = _unit_strain_response(model, spec)
+    young = stress if modulus == "platens" else stress / e[2]
+    return float(young), float(-0.5 * (e[0] + e[1]) / e[2]), u
+
+
+def static_moduli(model: DEMModel, spec: Specimen) -> tuple[float, float, float]:
+    """(E between the platens, E on the gauge, nu) from the one solve of `elastic_mode`."""
+    stress, e, _ = _unit_strain_response(model, spec)
+    return float(stress), float(stress / e[2]), float(-0.5 * (e[0] + e[1]) / e[2])
+
+
+def _unit_strain_response(model: DEMModel, spec: Specimen) -> tuple[float, np.ndarray, np.ndarray]:
+    """(axial stress, interior strain slopes (3,), u (n, 6)) of the static solve for a unit platen strain."""
     x = model.particle_x0
     K = link_network_stiffness(x, model.particle_radius, model.link_pairs, model.link_kn, model.link_ks,
                                model.link_kr).tocsc()
@@ -92,11 +107,7 @@ def elastic_mode(model: DEMModel, spec: Specimen, modulus: str = "platens") -> t
     f = K @ u
     stress = 0.5 * (f[6 * spec.top + 2].sum() - f[6 * spec.bottom + 2].sum()) / spec.area
     u = u.reshape(-1, 6)
-    e = _strain_slopes(x[spec.interior], u[spec.interior, :3])
-    if modulus not in MODULI:
-        raise InputError(f"modulus = {modulus!r}: must be one of {', '.join(MODULI)}")
-    young = stress if modulus == "platens" else stress / e[2]
-    return float(young), float(-0.5 * (e[0] + e[1]) / e[2]), u
+    return stress, _strain_slopes(x[spec.interior], u[spec.interior, :3]), u
 
 
 #: dofs from which `solve_network` uses algebraic multigrid instead of a direct factorisation
@@ -131,7 +142,6 @@ def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, partic
             rhs = rhs + load[free]
         u[free] = spla.spsolve(Kff, rhs)
         return u
-    import pyamg
 
     held = np.zeros(N)
     held[fixed] = 1.0
@@ -151,13 +161,30 @@ def solve_network(K: sp.spmatrix, fixed: np.ndarray, u_fixed: np.ndarray, partic
         B[:, k, k] = 1.0                                  # translation along k
         B[:, 0:3, 3 + k] = np.cross(e, particle_x - c)    # rotation about k: u = e x (x - c), theta = e
         B[:, 3 + k, 3 + k] = 1.0
-    ml = pyamg.smoothed_aggregation_solver(A, B=B.reshape(N, 6), max_coarse=300, coarse_solver="splu")
-    residuals: list = []
-    u = ml.solve(b, tol=rtol, accel="cg", maxiter=2000, residuals=residuals)
+    return amg_cg(A, b, B=B.reshape(N, 6), max_coarse=300, rtol=rtol, maxiter=2000, name="solve_network")
+
+
+def amg_cg(A: sp.spmatrix, b: np.ndarray, *, B: np.ndarray | None = None, max_coarse: int = 300,
+           rtol: float = 1e-10, maxiter: int = 2000, name: str = "static solve") -> np.ndarray:
+    """x of A x = b (A symmetric positive definite) by conjugate gradients preconditioned with pyamg's smoothed
+    aggregation (near-null space `B`); SimulationError if the relative residual stays above 10 `rtol`.
+
+    pyamg's setup estimates spectral radii from random start vectors drawn from numpy's global generator: it is
+    seeded here (and its state put back), so that the same system gives the same x bit for bit."""
+    import pyamg
+
+    state = np.random.get_state()
+    np.random.seed(0)
+    try:
+        ml = pyamg.smoothed_aggregation_solver(A, B=B, max_coarse=max_coarse, coarse_solver="splu")
+        residuals: list = []
+        x = ml.solve(b, tol=rtol, accel="cg", maxiter=maxiter, residuals=residuals)
+    finally:
+        np.random.set_state(state)
     if residuals[-1] > 10 * rtol * residuals[0]:
-        raise SimulationError(f"solve_network: conjugate gradients stopped at a relative residual "
+        raise SimulationError(f"{name}: conjugate gradients stopped at a relative residual "
                               f"{residuals[-1] / residuals[0]:.2g} after {len(residuals)} iterations")
-    return u
+    return x
 
 
 def elastic_static(model: DEMModel, spec: Specimen, modulus: str = "platens") -> tuple[float, float]:
