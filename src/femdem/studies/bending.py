@@ -177,35 +177,23 @@ def _solve_fe(Kff, b):
     """SuperLU below 60 000 dofs, else conjugate gradients with pyamg's smoothed aggregation."""
     import scipy.sparse.linalg as spla
 
+    from femdem.materials.virtual_tests import amg_cg
+
     if Kff.shape[0] < 60_000:
         return spla.spsolve(Kff.tocsc(), b)
-    import pyamg
-
-    ml = pyamg.smoothed_aggregation_solver(Kff.tocsr(), max_coarse=500)
-    residuals: list = []
-    u = ml.solve(b, tol=1e-10, accel="cg", maxiter=3000, residuals=residuals)
-    if residuals[-1] > 1e-9 * residuals[0]:
-        from femdem.errors import SimulationError
-
-        raise SimulationError(f"bending: the FE solve stopped at a relative residual "
-                              f"{residuals[-1] / residuals[0]:.2g}")
-    return u
+    return amg_cg(Kff.tocsr(), b, max_coarse=500, maxiter=3000, name="bending: the FE solve")
 
 
-def fe_reference(fe: dict) -> tuple[float, float | None]:
-    """(reference, extrapolated) of the hex8 series {divisions: E_b}: Richardson's extrapolation of the three
-    finest when they converge monotonically (the order taken from them, h halved each time), else the finest
-    alone (extrapolated None)."""
-    finest = fe[max(fe)]
+def richardson(fe: dict) -> float | None:
+    """Richardson's extrapolation of the three finest of the hex8 series {divisions: E_b} when they converge
+    monotonically (the order taken from them, h halved each time), else None."""
     d3 = sorted(fe)[-3:]
     if len(d3) < 3 or any(b != 2 * a for a, b in itertools.pairwise(d3)):
-        return finest, None
+        return None
     w1, w2, w3 = (fe[d] for d in d3)
     if not ((w2 - w1) * (w3 - w2) > 0 and abs(w3 - w2) < abs(w2 - w1)):
-        return finest, None
-    ratio = (w2 - w1) / (w3 - w2)
-    extrapolated = float(w3 + (w3 - w2) / (ratio - 1.0))
-    return extrapolated, extrapolated
+        return None
+    return float(w3 + (w3 - w2) / ((w2 - w1) / (w3 - w2) - 1.0))
 
 
 # ---------------------------------------------------------------------------------------------------- DEM
@@ -228,16 +216,23 @@ def strip_packing(opts: dict, across: int, *, cut: bool = False):
     return x[keep], r[keep]
 
 
-def dem_flexural_modulus(opts: dict, x, r, params) -> float:
-    """E_b of the DEM strip (x, r) with `params` (its free-surface layer: every face), as `fe_flexural_modulus`."""
+def strip_model(opts: dict, x, r):
+    """The DEM model of the strip (x, r) with the built-in parameters and its free-surface layer (every face);
+    `femdem.dem.model.with_params` gives it any other set on the same links."""
     from femdem.dem.model import build_model
-    from femdem.dem.stiffness import link_network_stiffness
     from femdem.dem.surface import box_inside, free_surface_spheres
+    from femdem.materials.builtin import DEFAULT_PARAMS
+
+    surface = free_surface_spheres(x, r, box_inside((0, 0, 0), (opts["length"], opts["width"], opts["thickness"])))
+    return build_model(x, r, DEFAULT_PARAMS, density=2400.0, surface=surface)
+
+
+def dem_flexural_modulus(opts: dict, m) -> float:
+    """E_b of the DEM strip model `m` (`strip_model`), as `fe_flexural_modulus`."""
+    from femdem.dem.stiffness import link_network_stiffness
     from femdem.materials.virtual_tests import solve_network
 
-    L, W, T = opts["length"], opts["width"], opts["thickness"]
-    surface = free_surface_spheres(x, r, box_inside((0, 0, 0), (L, W, T))) if params.surface_factor != 1 else None
-    m = build_model(x, r, params, density=2400.0, surface=surface)
+    x, r, T = m.particle_x0, m.particle_radius, opts["thickness"]
     K = link_network_stiffness(x, r, m.link_pairs, m.link_kn, m.link_ks, m.link_kr).tocsr()
     rm = float(r.mean())
     layer = 1.5 * rm                  # the face layer: centres within 1.5 mean radii of the face
@@ -249,29 +244,29 @@ def dem_flexural_modulus(opts: dict, x, r, params) -> float:
     return curvature_modulus(x, u[2::6], zone, moment, opts)
 
 
-def prism_young(opts: dict, across: int, params) -> tuple[float, float, int]:
-    """Static E of a T x T x 2T prism with `across` spheres across (its lateral faces its free-surface layer),
-    between the platens and on a gauge over its middle (`virtual_tests.MODULI`), and its sphere count."""
-    from femdem.dem.model import build_model
+def prism_moduli(opts: dict, across: int, sets: dict) -> tuple[dict, int]:
+    """Static E of a T x T x 2T prism with `across` spheres across (its lateral faces its free-surface layer) for
+    each parameter set of `sets`: {name: (E between the platens, E on a gauge over its middle)}
+    (`virtual_tests.MODULI`), and its sphere count. One packing and its links for every set."""
+    from femdem.dem.model import build_model, with_params
     from femdem.dem.packing import pack_region
     from femdem.dem.regions import Box
+    from femdem.materials.builtin import DEFAULT_PARAMS
     from femdem.materials.calibration import specimen_surface
-    from femdem.materials.virtual_tests import elastic_static, make_specimen
+    from femdem.materials.virtual_tests import make_specimen, static_moduli
 
     T = opts["thickness"]
     lo, hi = np.zeros(3), np.array([T, T, 2 * T])
     pk = pack_region(Box(lo, hi), T / (2 * across), opts["spread"], seed=opts["seed"])
     x, r = pk.particle_x, pk.particle_radius
-    surface = specimen_surface(x, r, lo, hi) if params.surface_factor != 1 else None
-    m = build_model(x, r, params, density=2400.0, surface=surface)
+    base = build_model(x, r, DEFAULT_PARAMS, density=2400.0, surface=specimen_surface(x, r, lo, hi))
     spec = make_specimen(x, r, lo, hi)
-    return elastic_static(m, spec)[0], elastic_static(m, spec, "gauge")[0], len(x)
+    return {name: static_moduli(with_params(base, p), spec)[:2] for name, p in sets.items()}, len(x)
 
 
-def wall_profile(opts: dict, across: int, bins: int = 8) -> dict:
-    """Solid fraction of the strip's packing in slices parallel to its two side faces y = 0 and y = W, by the
-    distance from the face in mean radii (exact sphere-slice volumes), and the fraction at the middle."""
-    x, r = strip_packing(opts, across)
+def wall_profile(opts: dict, x, r, across: int, bins: int = 8) -> dict:
+    """Solid fraction of the strip's packing (x, r) in slices parallel to its two side faces y = 0 and y = W, by
+    the distance from the face in mean radii (exact sphere-slice volumes), and the fraction at the middle."""
     L, W, T = opts["length"], opts["width"], opts["thickness"]
     rm = float(r.mean())
     edges = np.arange(bins + 1) * 0.5 * rm
@@ -301,6 +296,7 @@ def fit_wall_deficit(across: list[int], young: list[float]) -> tuple[float, floa
 # ---------------------------------------------------------------------------------------------------- study
 
 def bending_study(outdir: Path, opts: dict) -> dict:
+    from femdem.dem.model import with_params
     from femdem.materials.builtin import DEFAULT_PARAMS, SURFACE_PARAMS, SURFACE_PLATENS_PARAMS, TARGET_YOUNG
     from femdem.progress import progress_bar
 
@@ -309,7 +305,7 @@ def bending_study(outdir: Path, opts: dict) -> dict:
     fe = {}
     sets = {"builtin": DEFAULT_PARAMS, "surface": SURFACE_PARAMS, "surface_platens": SURFACE_PLATENS_PARAMS}
     n_tasks = 2 * len(opts["fe_list"]) + len(opts["across_list"]) * (len(sets) + bool(opts["cut"])) \
-        + len(opts["prism_list"]) * len(sets) + 1
+        + len(opts["prism_list"]) * len(sets)
     fe_inc = {}
     with progress_bar(n_tasks, "bending", unit="models") as bar:
         for d in opts["fe_list"]:
@@ -322,21 +318,25 @@ def bending_study(outdir: Path, opts: dict) -> dict:
         # the reference: hex8 with incompatible modes, exact in pure bending (E to 1e-6 at any mesh); plain hex8's
         # Richardson extrapolation beside it checks the protocol
         fe_ref = fe_inc[max(fe_inc)]
-        _, extrapolated = fe_reference(fe)
+        extrapolated = richardson(fe)
         stiffness = {k: [] for k in sets}
         cut = []
+        profile_across = opts["across_list"][min(1, len(opts["across_list"]) - 1)]
         for n_across in opts["across_list"]:
             x, r = strip_packing(opts, n_across)
+            if n_across == profile_across:
+                profile = wall_profile(opts, x, r, n_across)
+            base = strip_model(opts, x, r)
             for name, params in sets.items():
-                e = dem_flexural_modulus(opts, x, r, params)
+                e = dem_flexural_modulus(opts, with_params(base, params))
                 stiffness[name].append(e / fe_ref)
                 rows.append({"model": "dem", "params": name, "across": n_across, "count": len(x),
                              "flexural_modulus": e, "stiffness_ratio": e / fe_ref})
                 bar.advance()
-            del x, r
+            del x, r, base
             if opts["cut"]:
                 xc, rc = strip_packing(opts, n_across, cut=True)
-                e = dem_flexural_modulus(opts, xc, rc, DEFAULT_PARAMS)
+                e = dem_flexural_modulus(opts, strip_model(opts, xc, rc))
                 cut.append(e / fe_ref)
                 rows.append({"model": "dem_cut", "params": "builtin", "across": n_across, "count": len(xc),
                              "flexural_modulus": e, "stiffness_ratio": e / fe_ref})
@@ -345,15 +345,13 @@ def bending_study(outdir: Path, opts: dict) -> dict:
         young = {k: [] for k in sets}
         gauge = {k: [] for k in sets}
         for n_across in opts["prism_list"]:
-            for name, params in sets.items():
-                e, eg, count = prism_young(opts, n_across, params)
+            moduli, count = prism_moduli(opts, n_across, sets)
+            for name, (e, eg) in moduli.items():
                 young[name].append(e)
                 gauge[name].append(eg)
                 rows.append({"model": "prism", "params": name, "across": n_across, "count": count,
                              "flexural_modulus": eg, "stiffness_ratio": e / TARGET_YOUNG})
                 bar.advance()
-        profile = wall_profile(opts, opts["across_list"][min(1, len(opts["across_list"]) - 1)])
-        bar.advance()
     a, e_inf = fit_wall_deficit(opts["prism_list"], gauge["builtin"]) if len(opts["prism_list"]) >= 2 else \
         (float("nan"), float("nan"))
     # calibrating on a prism as deep as the strip: E_DE scaled by E* / E_prism(N); the static response is linear
@@ -396,7 +394,7 @@ def bending_study(outdir: Path, opts: dict) -> dict:
     return summary
 
 
-def _plot(path, opts, stiffness, cut, predicted, young, deep):
+def _plot(path, opts, stiffness, cut, predicted, gauge, deep):
     import matplotlib
 
     matplotlib.use("Agg")
@@ -422,9 +420,9 @@ def _plot(path, opts, stiffness, cut, predicted, young, deep):
     ax.set_xlabel("spheres across the depth")
     ax.set_ylabel("flexural modulus DEM / converged hex8 (= E)")
     ax.legend(fontsize=8)
-    bx.plot(opts["prism_list"], np.array(young["builtin"]) / 1e9, "o-", label="built-in calibration")
-    bx.plot(opts["prism_list"], np.array(young["surface"]) / 1e9, "s-", label="surface factor, E on a gauge")
-    bx.plot(opts["prism_list"], np.array(young["surface_platens"]) / 1e9, "d:", label="surface factor, platens")
+    bx.plot(opts["prism_list"], np.array(gauge["builtin"]) / 1e9, "o-", label="built-in calibration")
+    bx.plot(opts["prism_list"], np.array(gauge["surface"]) / 1e9, "s-", label="surface factor, E on a gauge")
+    bx.plot(opts["prism_list"], np.array(gauge["surface_platens"]) / 1e9, "d:", label="surface factor, platens")
     bx.axhline(TARGET_YOUNG / 1e9, color="grey", ls=":", label="calibrated E")
     bx.set_xscale("log")
     bx.minorticks_off()
