@@ -1,7 +1,8 @@
 r"""Multiaxial strength of concrete from experiments and design codes, for `femdem study triaxial` to compare with.
 
 The fib Model Code 2010's dynamic increase factors of the strengths against the strain rate [R]
-(`mc2010_dif_tension`, `mc2010_dif_compression`) are at the end.
+(`mc2010_dif_tension`, `mc2010_dif_compression`) and its fracture energy estimate (`mc2010_fracture_energy`) are at
+the end.
 
 Stresses in Pa, **tension positive** (compression negative), as everywhere in femdem; strengths f_c, f_t > 0.
 
@@ -151,3 +152,12 @@ def mc2010_dif_compression(strain_rate: float) -> float:
     """The fib Model Code 2010's dynamic increase factor of the compressive strength [R] (eps0 = 30e-6 /s):
     (rate / eps0)^0.014 up to 30 /s, 0.012 (rate / eps0)^(1/3) above (the code gives it to 300 /s)."""
     return _dif(strain_rate, 30e-6, 0.014, 30.0, 0.012)
+
+
+def mc2010_fracture_energy(fcm: float) -> float:
+    """The fib Model Code 2010's estimate of the fracture energy [N/m] from the mean compressive strength f_cm
+    [Pa]: G_F = 73 f_cm^0.18 (f_cm in MPa; §5.1.5.2 [R]), fitted to notched-beam tests (RILEM TC-50 FMC): 140 N/m
+    at 38 MPa."""
+    if not fcm > 0:
+        raise ValueError(f"f_cm = {fcm:g} Pa: must be > 0")
+    return 73.0 * (fcm / 1e6) ** 0.18

@@ -4,7 +4,7 @@ Why this set-up (docs/triaxial.md): a triaxial cell loads the specimen's lateral
 membrane, a pressure that follows the surface and carries no shear. Here the pressure is applied the same way, as
 forces on the spheres of the four lateral faces: each face carries p times its current area (its height and width
 measured from the platens' and the faces' sphere layers as the specimen deforms), shared among the face's spheres
-by r^2 times a linear correction that centres the resultant on the face (`_centred_shares`), normal to the face
+by r^2 times a linear correction that centres the resultant on the face (`centred_shares`), normal to the face
 and inward. A rigid servo-controlled wall would add a stiffness of its
 own and friction or none depending on its law; the membrane has neither. The platens are frictionless (free
 across), as in `femdem.materials.virtual_tests`.
@@ -23,7 +23,7 @@ The applied pressure is checked inside the specimen, not only on its faces: `lat
 contact forces crossing the mid-planes x = x_mid and y = y_mid (the stress a lab cannot measure).
 
 Rigid motions: the platens are free across and the pressure's resultants are collinear (each face's share
-centred on it, `_centred_shares`), so nothing holds the specimen's sliding across and turning about its axis but
+centred on it, `centred_shares`), so nothing holds the specimen's sliding across and turning about its axis but
 nothing drives them either; two spheres of the bottom platen pin them (3-2-1: x and y of the one nearest the axis,
 x of one on the y axis), moving with the elastic mode, so they carry no force in the elastic range.
 
@@ -76,7 +76,7 @@ class LateralFaces:
 def lateral_faces(particle_x: np.ndarray, particle_radius: np.ndarray, lo, hi) -> LateralFaces:
     """The spheres whose centre lies within 1.1 mean radii of the outermost centre on each lateral face of the box
     [lo, hi] (the platens' rule, `virtual_tests.make_specimen`); shares r^2 centred on each face
-    (`_centred_shares`)."""
+    (`centred_shares`)."""
     x, r = particle_x, particle_radius
     rm = float(r.mean())
     centre = 0.5 * (np.asarray(lo, float) + np.asarray(hi, float))
@@ -88,14 +88,14 @@ def lateral_faces(particle_x: np.ndarray, particle_radius: np.ndarray, lo, hi) -
         if len(idx) < 3:
             raise InputError("triaxial specimen: too few spheres on a lateral face (use a finer packing)")
         faces.append(idx)
-        shares.append(_centred_shares(x[idx][:, [1 - axis, 2]] - centre[[1 - axis, 2]], r[idx] ** 2))
+        shares.append(centred_shares(x[idx][:, [1 - axis, 2]] - centre[[1 - axis, 2]], r[idx] ** 2))
     out = LateralFaces(faces=tuple(faces), shares=tuple(shares), width=np.zeros(2),
                        size=np.asarray(hi, float) - np.asarray(lo, float), centre=centre, centre_x=x)
     out.width[:] = out.widths(x)
     return out
 
 
-def _centred_shares(d: np.ndarray, w: np.ndarray) -> np.ndarray:
+def centred_shares(d: np.ndarray, w: np.ndarray) -> np.ndarray:
     """Shares w (1 + a d_0 + b d_1), normalised, whose centroid is at d = 0 (the face's centre): opposite faces'
     resultants are then collinear and the pressure exerts no moment on the specimen."""
     A = np.einsum("i,ij,ik->jk", w, d, d)

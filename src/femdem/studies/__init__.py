@@ -20,4 +20,5 @@ STUDIES = {
     "bending": "femdem.studies.bending",
     "triaxial": "femdem.studies.triaxial",
     "rate": "femdem.studies.rate",
+    "fracture": "femdem.studies.fracture",
 }
