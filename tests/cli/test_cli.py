@@ -48,6 +48,9 @@ def test_study_help_lists_its_options():
     (["--biaxial-strength", "44e6"], "--biaxial-strength: only with --friction-angle auto"),
     (["--friction-angle", "auto", "--biaxial-strength", "30e6"], "must lie between f_c and 2 f_c"),
     (["--damping", "1.5"], "--damping = 1.5: must be in [0, 1)"),
+    (["--fracture-energy", "-5"], "--fracture-energy = -5: must be a fracture energy > 0 [N/m] or 'mc2010'"),
+    (["--fracture-energy", "tough"], "--fracture-energy = tough: must be a fracture energy > 0"),
+    (["--fracture-energy", "140", "--friction-angle", "auto"], "--fracture-energy with --friction-angle auto"),
 ])
 def test_calibrate_bad_input(tmp_path, capsys, args, message):
     base = {"--young": "34e9", "--poisson": "0.2", "--tensile-strength": "3.2e6", "--compressive-strength": "38e6"}

@@ -206,3 +206,8 @@ def test_calibrate_report(tmp_path, capsys):
                                                                 rel=0.03)
     assert cal["report_rates"] == [10.0, 100.0] and "DIF, tension at 10 /s" in text
     assert 0.9 < cal["report_dif"][0] < 1.5 and cal["report_dif"][1] > 1.1     # inertia at 100 /s
+    # the fracture energy of the notched quick beam, beside the fib MC2010 estimate for the f_c it reached
+    assert cal["report_mc2010_fracture_energy"] == pytest.approx(73.0 * (cal["report_reference_compressive_strength"]
+                                                                         / 1e6) ** 0.18)
+    assert 5.0 < cal["report_fracture_energy"] < cal["report_mc2010_fracture_energy"]   # zeta = 5: brittle
+    assert "fracture energy [N/m]" in text and "zeta = 5 (not identified" in text

@@ -223,6 +223,19 @@ def calibrate(model: DEMModel, spec: Specimen, targets: Concrete, *, tol: float 
                              tests=(ten, com))
 
 
+def _trial_calibration(model: DEMModel, spec: Specimen, targets: Concrete, last: list, change: dict,
+                       **kwargs) -> CalibrationResult:
+    """One trial of a search over a parameter the uniaxial tests leave free (phi_i, zeta): a full `calibrate` with
+    `change` applied to the model's parameters, from the last trial's t and C_0/t (`last`, appended to)."""
+    start = None
+    if last:
+        p = last[-1].params
+        start = (p.tensile_strength, p.cohesion / p.tensile_strength)
+    res = calibrate(with_params(model, replace(model.params, **change)), spec, targets, start=start, **kwargs)
+    last.append(res)
+    return res
+
+
 #: the fib Model Code 2010's equal biaxial compressive strength f_c2c = (1.2 - f_cm / 1000) f_cm (f_cm in MPa) [R],
 #: the fit of Kupfer, Hilsdorf & Ruesch (1969)'s tests (1.16 f_c for an ordinary concrete)
 def mc2010_biaxial_strength(fcm: float) -> float:
@@ -250,13 +263,8 @@ def calibrate_friction(model: DEMModel, spec: Specimen, targets: Concrete, biaxi
     last: list = []
 
     def trial(phi_deg: float) -> float:
-        start = None
-        if last:
-            p = last[-1].params
-            start = (p.tensile_strength, p.cohesion / p.tensile_strength)
-        res = calibrate(with_params(model, replace(model.params, friction_angle=math.radians(phi_deg))), spec,
-                        targets, log=log, progress=progress, modulus=modulus, start=start, damping=damping)
-        last.append(res)
+        res = _trial_calibration(model, spec, targets, last, {"friction_angle": math.radians(phi_deg)}, log=log,
+                                 progress=progress, modulus=modulus, damping=damping)
         fc = res.achieved["compressive_strength"]
         com_strain = res.history[-1]["f_c"] / res.params.young_de      # only to space the records
         bi = biaxial_test(with_params(model, res.params), spec, faces, strain_rate=COMPRESSION_RATE, stop_drop=0.8,
@@ -299,3 +307,92 @@ def calibrate_friction(model: DEMModel, spec: Specimen, targets: Concrete, biaxi
     info = {"friction_angle_deg": best, "biaxial_strength": strength, "biaxial_ratio": ratio,
             "target_biaxial_strength": biaxial_strength, "trials": sorted((k, v[1]) for k, v in seen.items())}
     return res, info
+
+
+#: the notched beam of the fracture-energy calibration (`femdem.materials.fracture`): depth, width [m], the CMOD
+#: rate [m/s] and the largest CMOD [m] (`femdem study fracture`'s 50 mm beam); and with ``--quick`` (the tests)
+FRACTURE_BEAM = {"depth": 0.05, "width": 0.025, "cmod_rate": 0.01, "max_cmod": 1.0e-3}
+FRACTURE_BEAM_QUICK = {"depth": 0.04, "width": 0.016, "cmod_rate": 0.016, "max_cmod": 2.4e-4}
+#: the softening zeta the fracture-energy search may use (the reachable G_F lies between these two's)
+SOFTENING_RANGE = (1.0, 200.0)
+
+
+def _next_softening(seen: dict, target: float, zeta: float, g: float) -> float:
+    """The next trial zeta of `calibrate_fracture`: G_F ~ (1 + zeta)^s, so log G_F is taken linear in log(1 + zeta).
+    Once trials lie on both sides of the target, the interpolation between the highest G_F below it and the lowest
+    above it (the beam's scatter, ~5 %, makes G_F(zeta) not quite monotonic: a secant through the last two trials
+    can step away); before, a secant step from the last trial with the slope of the last two (first 1.4), at most
+    a factor 4 on 1 + zeta."""
+    pts = [(math.log1p(z), math.log(v[1]["fracture_energy"])) for z, v in seen.items()]
+    below = [p for p in pts if p[1] < math.log(target)]
+    above = [p for p in pts if p[1] >= math.log(target)]
+    if below and above:
+        (x0, y0), (x1, y1) = max(below, key=lambda p: p[1]), min(above, key=lambda p: p[1])
+        return math.expm1(x0 + (math.log(target) - y0) * (x1 - x0) / (y1 - y0))
+    slope = 1.4
+    if len(pts) >= 2:
+        (x0, y0), (x1, y1) = sorted(pts)[-2:] if g < target else sorted(pts)[:2]
+        if x1 != x0 and y1 > y0:
+            slope = max(0.3, (y1 - y0) / (x1 - x0))
+    step = max(-math.log(4.0), min(math.log(4.0), math.log(target / g) / slope))
+    return math.expm1(math.log1p(zeta) + step)
+
+
+def calibrate_fracture(model: DEMModel, spec: Specimen, targets: Concrete, fracture_energy: float, *,
+                       radius: float, spread: float, seed: int = 1, tol: float = 0.08, max_iter: int = 6, log=print,
+                       progress=None, modulus: str = "platens", damping: float = CALIBRATION_DAMPING,
+                       beam: dict | None = None) -> tuple[CalibrationResult, dict]:
+    """zeta (and with it E_DE, alpha, t, C_0 by `calibrate`) such that the notched beam `FRACTURE_BEAM`, packed
+    with the specimen's sphere sizes (`radius`, `spread`, `seed`), has the fracture energy `fracture_energy`
+    [N/m] (step 5 of the module docstring).
+
+    Each trial zeta is a full calibration at that zeta (from the last trial's t and C_0/t: zeta moves f_t and
+    f_c) and one beam test of the result (`femdem.materials.fracture.notched_beam_test`); the next trial is
+    `_next_softening`'s, within `SOFTENING_RANGE`, to `tol` on G_F (8 %: the beam's scatter is ~5 %, the goal
+    10 %). Returns the calibration at the chosen zeta and {"softening", "fracture_energy", "target_fracture_energy",
+    "trials": [(zeta, G_F), ...], "beam": the beam test's figures}."""
+    from femdem.materials.fracture import notched_beam_test
+
+    if not (fracture_energy > 0 and math.isfinite(fracture_energy)):
+        raise InputError(f"--fracture-energy = {fracture_energy:g} N/m: must be > 0")
+    beam = dict(FRACTURE_BEAM if beam is None else beam)
+    seen: dict = {}
+    last: list = []
+
+    def trial(zeta: float) -> float:
+        res = _trial_calibration(model, spec, targets, last, {"softening": zeta}, log=log, progress=progress,
+                                 modulus=modulus, damping=damping)
+        _, info = notched_beam_test(beam["depth"], beam["width"], res.params, targets.density, radius=radius,
+                                    spread=spread, seed=seed, cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
+                                    damping=damping, progress=progress)
+        seen[float(zeta)] = (res, info)
+        log(f"softening zeta = {zeta:.4g}: G_F = {info['fracture_energy']:.4g} N/m (target {fracture_energy:.4g}; "
+            f"peak load {info['peak_load']:.4g} N, {info['steps']} steps)")
+        return info["fracture_energy"]
+
+    lo, hi = SOFTENING_RANGE
+    zeta = min(max(model.params.softening, lo), hi)
+    g = trial(zeta)
+    for _ in range(max_iter - 1):
+        if abs(g / fracture_energy - 1.0) <= tol:
+            break
+        new = _next_softening(seen, fracture_energy, zeta, g)
+        new = min(max(new, lo), hi)
+        if new == zeta or new in seen:
+            if lo < new < hi:
+                break                     # the bracket has closed on a trial: its scatter is the tolerance
+            above = g < fracture_energy
+            z_end, (_, info) = (max if above else min)(seen.items(), key=lambda kv: kv[1][1]["fracture_energy"])
+            raise InputError(f"--fracture-energy = {fracture_energy:g} N/m: {'above' if above else 'below'} what "
+                             f"this law reaches on this packing's beam with f_t and f_c held (the "
+                             f"{'most' if above else 'least'} {info['fracture_energy']:.4g} N/m, at zeta = "
+                             f"{z_end:.4g}; trials up to zeta = {zeta:g}, the search's range {lo:g}-{hi:g})")
+        zeta = new
+        g = trial(zeta)
+    pool = [k for k in seen if seen[k][0].converged] or list(seen)
+    best = min(pool, key=lambda k: abs(math.log(seen[k][1]["fracture_energy"] / fracture_energy)))
+    res, info = seen[best]
+    return res, {"softening": best, "fracture_energy": info["fracture_energy"],
+                 "target_fracture_energy": fracture_energy, "trials": sorted((k, v[1]["fracture_energy"])
+                                                                             for k, v in seen.items()),
+                 "beam": info}

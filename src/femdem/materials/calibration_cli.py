@@ -30,7 +30,13 @@ def register(sub, add_common):
                    "match (default: fib MC2010's (1.2 - f_c/1000 MPa) f_c, ~1.16 f_c as Kupfer et al. 1969 "
                    "measured)")
     p.add_argument("--contact-friction-angle", type=float, default=30.0, help="phi_c [deg] (default 30)")
-    p.add_argument("--softening", type=float, default=5.0, help="zeta, softening ductility (default 5)")
+    p.add_argument("--softening", type=float, default=5.0, help="zeta, softening ductility (default 5; the start "
+                   "of the search with --fracture-energy)")
+    p.add_argument("--fracture-energy", nargs="?", const="mc2010", default=None, metavar="G_F",
+                   help="identify zeta on a notched beam in three-point bending (femdem study fracture's 50 mm "
+                   "beam) so that its fracture energy is G_F [N/m]; without a value the fib MC2010 estimate "
+                   "73 f_c^0.18 (140 N/m at 38 MPa); each trial is a calibration and a beam test (minutes). "
+                   "Without the option zeta stays at --softening")
     p.add_argument("--rolling-stiffness", type=float, default=0.2,
                    help="beta_r of the moment transfer of intact links, K_r = beta_r K_n R_a R_b (default 0.2; "
                    "0 frees the rotations, which saturates f_c/f_t near 8)")
@@ -62,13 +68,17 @@ def run(args) -> int:
     from femdem.dem.model import build_model, de_density
     from femdem.errors import InputError
     from femdem.materials.calibration import (
+        FRACTURE_BEAM,
+        FRACTURE_BEAM_QUICK,
         calibrate,
+        calibrate_fracture,
         calibrate_friction,
         mc2010_biaxial_strength,
         specimen_surface,
         surface_factor_for_size_independence,
     )
     from femdem.materials.concrete import Concrete
+    from femdem.materials.criteria import mc2010_fracture_energy
     from femdem.materials.params_file import write_params
     from femdem.materials.specimen import default_specimen, load_specimen
     from femdem.materials.virtual_tests import make_specimen
@@ -100,6 +110,10 @@ def run(args) -> int:
         if not (targets.compressive_strength < biaxial < 2.0 * targets.compressive_strength):
             raise InputError(f"--biaxial-strength = {biaxial:g}: must lie between f_c and 2 f_c (concrete: "
                              "1.1-1.3 f_c)")
+    fracture_energy = _fracture_energy(args.fracture_energy, targets.compressive_strength)
+    if fracture_energy is not None and friction_auto:
+        raise InputError("--fracture-energy with --friction-angle auto: one identification at a time (identify "
+                         "phi_i first, then zeta with --friction-angle set to it)")
     start = HentzParams(young_de=targets.young, stiffness_ratio=0.2, tensile_strength=targets.tensile_strength,
                         cohesion=targets.compressive_strength, friction_angle=math.radians(friction),
                         contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
@@ -129,13 +143,21 @@ def run(args) -> int:
           f"coordination {model.coordination:.2f}; {int(surface.sum())} in the free-surface layer, "
           f"surface factor {start.surface_factor:.4g})")
     log = lambda s: print(s, flush=True)  # noqa: E731
+    beam = FRACTURE_BEAM_QUICK if args.quick else FRACTURE_BEAM
     friction_info = {}
+    fracture_info = {}
     if friction_auto:
         print(f"friction angle: phi_i from the equal biaxial strength {biaxial:.4g} Pa "
               f"({biaxial / targets.compressive_strength:.3f} f_c)" + (" (fib MC2010, Kupfer et al. 1969)"
                                                                       if args.biaxial_strength is None else ""))
         result, friction_info = calibrate_friction(model, spec, targets, biaxial, lo, hi, log=log,
                                                    modulus=args.modulus, damping=args.damping)
+    elif fracture_energy is not None:
+        print(f"fracture energy: zeta from a notched beam's G_F = {fracture_energy:.4g} N/m"
+              + (" (fib MC2010: 73 f_c^0.18)" if args.fracture_energy == "mc2010" else ""))
+        result, fracture_info = calibrate_fracture(model, spec, targets, fracture_energy, radius=float(r.mean()),
+                                                   spread=_spread(r), log=log, modulus=args.modulus,
+                                                   damping=args.damping, beam=beam)
     else:
         result = calibrate(model, spec, targets, log=log, modulus=args.modulus, damping=args.damping)
     seconds = time.perf_counter() - t0
@@ -147,6 +169,13 @@ def run(args) -> int:
         print(f"{'biaxial_strength':22s}{biaxial:14.5g}{fb:14.5g}{100 * (fb / biaxial - 1):8.2f}%   "
               f"(phi_i = {friction_info['friction_angle_deg']:.3g} deg; f_c2c over the achieved f_c: "
               f"{friction_info['biaxial_ratio']:.4f})")
+    if fracture_info:
+        gf = fracture_info["fracture_energy"]
+        print(f"{'fracture_energy':22s}{fracture_energy:14.5g}{gf:14.5g}{100 * (gf / fracture_energy - 1):8.2f}%   "
+              f"(zeta = {fracture_info['softening']:.4g}, {len(fracture_info['trials'])} trials; N/m)")
+    else:
+        print(f"softening zeta = {result.params.softening:g} (not identified: --fracture-energy identifies it for "
+              f"the fib MC2010 estimate {mc2010_fracture_energy(targets.compressive_strength):.0f} N/m or a G_F)")
     print(f"calibration: {seconds:.1f} s, {len(result.history)} tension/compression pairs")
     if not result.converged:
         print(f"warning: not within 2 % of every target after {len(result.history)} iterations; the values "
@@ -162,11 +191,18 @@ def run(args) -> int:
         info.update({"target_biaxial_strength": biaxial, "achieved_biaxial_strength": friction_info["biaxial_strength"],
                      "biaxial_ratio": friction_info["biaxial_ratio"],
                      "friction_trials": len(friction_info["trials"])})
+    if fracture_info:
+        info.update({"target_fracture_energy": fracture_energy, "achieved_fracture_energy": gf,
+                     "fracture_trial_softening": [z for z, _ in fracture_info["trials"]],
+                     "fracture_trial_energy": [v for _, v in fracture_info["trials"]],
+                     "fracture_beam_depth": beam["depth"],
+                     "fracture_beam_width": beam["width"]})
     if args.report:
         info.update(_report(build_model(x, r, result.params, density=de_density(targets.density, r,
                                                                               float((hi - lo).prod())),
                                         surface=surface), spec, lo, hi, damping=args.damping,
-                            tests=result.tests if result.converged else None))
+                            tests=result.tests if result.converged else None, density=targets.density,
+                            fracture=fracture_info.get("beam"), beam=beam))
     write_params(out, result.params, targets.density, calibration=info,
                  comment="femdem micro parameters (femdem calibrate); SI units, angles in degrees")
     print(f"wrote {out}")
@@ -178,7 +214,31 @@ REPORT_CONFINEMENTS = (0.1, 0.4)
 REPORT_RATES = (10.0, 100.0)
 
 
-def _report(model, spec, lo, hi, *, damping: float, tests=None) -> dict:
+def _spread(r) -> float:
+    """The relative radius spread of a packing, to two digits (as `femdem pack` takes it)."""
+    return round(float((r.max() - r.min()) / (r.max() + r.min())), 2)
+
+
+def _fracture_energy(raw, fc: float):
+    """--fracture-energy: None (not given), the fib MC2010 estimate ('mc2010', or no value) or a G_F > 0 [N/m]."""
+    from femdem.errors import InputError
+    from femdem.materials.criteria import mc2010_fracture_energy
+
+    if raw is None:
+        return None
+    if raw == "mc2010":
+        return mc2010_fracture_energy(fc)
+    try:
+        value = float(raw)
+    except ValueError:
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise InputError(f"--fracture-energy = {raw}: must be a fracture energy > 0 [N/m] or 'mc2010'")
+    return value
+
+
+def _report(model, spec, lo, hi, *, damping: float, beam: dict, tests=None, density: float = 2400.0,
+            fracture=None) -> dict:
     """The calibrated concrete beyond uniaxial loading (`femdem study triaxial` and `rate` in short): printed, and
     returned as the report_* entries of PARAMS.toml's [calibration]. The references f_t, f_c are the calibration's
     own last tension and compression (`tests`, when it converged on them), else the same tests run again with the
@@ -188,6 +248,7 @@ def _report(model, spec, lo, hi, *, damping: float, tests=None) -> dict:
     from femdem.materials.criteria import (
         mc2010_dif_compression,
         mc2010_dif_tension,
+        mc2010_fracture_energy,
         mc2010_parameters,
         richart_strength,
     )
@@ -231,8 +292,19 @@ def _report(model, spec, lo, hi, *, damping: float, tests=None) -> dict:
           f"{mc2010_dif_tension(REPORT_RATES[0]):12.3f}   (inertia alone: the law is rate independent)")
     print(f"{'DIF, compression at ' + format(REPORT_RATES[1], 'g') + ' /s':26s}{dif_c:9.3f}{'':14s}"
           f"{mc2010_dif_compression(REPORT_RATES[1]):12.3f}")
-    print("fracture energy: not reported yet (no fracture study in this version)")
-    return {"report_confinement_ratios": list(ratios), "report_triaxial_peak_ratio": peaks,
+    if fracture is None:          # the notched beam of the fracture-energy calibration, on these parameters
+        from femdem.materials.fracture import notched_beam_test
+
+        r = model.particle_radius
+        _, fracture = notched_beam_test(beam["depth"], beam["width"], model.params, density, radius=float(r.mean()),
+                                        spread=_spread(r), cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
+                                        damping=damping)
+    gf_ref = mc2010_fracture_energy(fc)
+    print(f"{'fracture energy [N/m]':26s}{fracture['fracture_energy']:9.1f}{'':14s}{gf_ref:12.1f}   (notched beam "
+          f"d = {1e3 * fracture['depth']:g} mm; femdem study fracture)")
+    return {"report_fracture_energy": fracture["fracture_energy"], "report_mc2010_fracture_energy": gf_ref,
+            "report_reference_compressive_strength": fc,
+            "report_confinement_ratios": list(ratios), "report_triaxial_peak_ratio": peaks,
             "report_richart_peak_ratio": richart, "report_mc2010_peak_ratio": mc_peaks,
             "report_biaxial_ratio": bi.strength / fc, "report_mc2010_biaxial_ratio": fc2c,
             "report_rates": list(REPORT_RATES), "report_dif": [dif_t, dif_c],
