@@ -203,6 +203,13 @@ class Packing:
         return "\n".join(lines)
 
 
+def radius_parameters(particle_radius: np.ndarray) -> tuple[float, float]:
+    """(mean radius, relative spread to two digits) of a packing's radii: the `pack_region` arguments that pack
+    another body alike (the spread S of radii in [R (1 - S), R (1 + S)] read off their extremes)."""
+    r = np.asarray(particle_radius, float)
+    return float(r.mean()), round(float((r.max() - r.min()) / (r.max() + r.min())), 2)
+
+
 def expected_count(region: Region, radius: float, spread: float, target_fraction: float = 0.625,
                    wall_depth_factor: float = 0.42) -> int:
     """Sphere count for `target_fraction` in the region eroded by `wall_depth_factor` mean radii.

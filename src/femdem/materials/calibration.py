@@ -101,15 +101,13 @@ def surface_factor_for_size_independence(params, x, r, lo, hi, *, seed: int = 1,
     that the network's modulus does not depend on how many spheres a member has across (`femdem.dem.surface`).
     Returns (c, {"young_full", "young_half", "spheres_half"} at c)."""
     from femdem.dem.model import build_model
-    from femdem.dem.packing import pack_region
+    from femdem.dem.packing import pack_region, radius_parameters
     from femdem.dem.regions import Box
 
     lo, hi = np.asarray(lo, float), np.asarray(hi, float)
     size = hi - lo
     half_hi = lo + np.array([size[0] / 2, size[1] / 2, size[2]])
-    rm = float(r.mean())
-    spread = float((r.max() - r.min()) / (r.max() + r.min()))
-    pk = pack_region(Box(lo, half_hi), rm, round(spread, 2), seed=seed)
+    pk = pack_region(Box(lo, half_hi), *radius_parameters(r), seed=seed)
     xh, rh = pk.particle_x, pk.particle_radius
     cases = [(x, r, lo, hi), (xh, rh, lo, half_hi)]
     models = [build_model(xi, ri, params, density=1.0, surface=specimen_surface(xi, ri, l, h))
@@ -317,6 +315,18 @@ FRACTURE_BEAM_QUICK = {"depth": 0.04, "width": 0.016, "cmod_rate": 0.016, "max_c
 SOFTENING_RANGE = (1.0, 200.0)
 
 
+def beam_fracture_test(beam: dict, params: HentzParams, density: float, *, radius: float, spread: float,
+                       seed: int = 1, damping: float = CALIBRATION_DAMPING, progress=None) -> dict:
+    """The figures of the notched-beam test `beam` (`FRACTURE_BEAM`'s keys) on the concrete `params`
+    (`femdem.materials.fracture.notched_beam_test`)."""
+    from femdem.materials import fracture
+
+    _, info = fracture.notched_beam_test(beam["depth"], beam["width"], params, density, radius=radius, spread=spread,
+                                         seed=seed, cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
+                                         damping=damping, progress=progress)
+    return info
+
+
 def _next_softening(seen: dict, target: float, zeta: float, g: float) -> float:
     """The next trial zeta of `calibrate_fracture`: G_F ~ (1 + zeta)^s, so log G_F is taken linear in log(1 + zeta).
     Once trials lie on both sides of the target, the interpolation between the highest G_F below it and the lowest
@@ -351,8 +361,6 @@ def calibrate_fracture(model: DEMModel, spec: Specimen, targets: Concrete, fract
     `_next_softening`'s, within `SOFTENING_RANGE`, to `tol` on G_F (8 %: the beam's scatter is ~5 %, the goal
     10 %). Returns the calibration at the chosen zeta and {"softening", "fracture_energy", "target_fracture_energy",
     "trials": [(zeta, G_F), ...], "beam": the beam test's figures}."""
-    from femdem.materials.fracture import notched_beam_test
-
     if not (fracture_energy > 0 and math.isfinite(fracture_energy)):
         raise InputError(f"--fracture-energy = {fracture_energy:g} N/m: must be > 0")
     beam = dict(FRACTURE_BEAM if beam is None else beam)
@@ -362,9 +370,8 @@ def calibrate_fracture(model: DEMModel, spec: Specimen, targets: Concrete, fract
     def trial(zeta: float) -> float:
         res = _trial_calibration(model, spec, targets, last, {"softening": zeta}, log=log, progress=progress,
                                  modulus=modulus, damping=damping)
-        _, info = notched_beam_test(beam["depth"], beam["width"], res.params, targets.density, radius=radius,
-                                    spread=spread, seed=seed, cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
-                                    damping=damping, progress=progress)
+        info = beam_fracture_test(beam, res.params, targets.density, radius=radius, spread=spread, seed=seed,
+                                  damping=damping, progress=progress)
         seen[float(zeta)] = (res, info)
         log(f"softening zeta = {zeta:.4g}: G_F = {info['fracture_energy']:.4g} N/m (target {fracture_energy:.4g}; "
             f"peak load {info['peak_load']:.4g} N, {info['steps']} steps)")

@@ -66,6 +66,7 @@ def register(sub, add_common):
 def run(args) -> int:
     from femdem.dem.laws.hentz import HentzParams
     from femdem.dem.model import build_model, de_density
+    from femdem.dem.packing import radius_parameters
     from femdem.errors import InputError
     from femdem.materials.calibration import (
         FRACTURE_BEAM,
@@ -155,8 +156,9 @@ def run(args) -> int:
     elif fracture_energy is not None:
         print(f"fracture energy: zeta from a notched beam's G_F = {fracture_energy:.4g} N/m"
               + (" (fib MC2010: 73 f_c^0.18)" if args.fracture_energy == "mc2010" else ""))
-        result, fracture_info = calibrate_fracture(model, spec, targets, fracture_energy, radius=float(r.mean()),
-                                                   spread=_spread(r), log=log, modulus=args.modulus,
+        radius, spread = radius_parameters(r)
+        result, fracture_info = calibrate_fracture(model, spec, targets, fracture_energy, radius=radius,
+                                                   spread=spread, log=log, modulus=args.modulus,
                                                    damping=args.damping, beam=beam)
     else:
         result = calibrate(model, spec, targets, log=log, modulus=args.modulus, damping=args.damping)
@@ -212,11 +214,6 @@ def run(args) -> int:
 #: the confinements p / f_c and the strain rates (tension, compression) [1/s] of ``calibrate --report``
 REPORT_CONFINEMENTS = (0.1, 0.4)
 REPORT_RATES = (10.0, 100.0)
-
-
-def _spread(r) -> float:
-    """The relative radius spread of a packing, to two digits (as `femdem pack` takes it)."""
-    return round(float((r.max() - r.min()) / (r.max() + r.min())), 2)
 
 
 def _fracture_energy(raw, fc: float):
@@ -293,12 +290,11 @@ def _report(model, spec, lo, hi, *, damping: float, beam: dict, tests=None, dens
     print(f"{'DIF, compression at ' + format(REPORT_RATES[1], 'g') + ' /s':26s}{dif_c:9.3f}{'':14s}"
           f"{mc2010_dif_compression(REPORT_RATES[1]):12.3f}")
     if fracture is None:          # the notched beam of the fracture-energy calibration, on these parameters
-        from femdem.materials.fracture import notched_beam_test
+        from femdem.dem.packing import radius_parameters
+        from femdem.materials.calibration import beam_fracture_test
 
-        r = model.particle_radius
-        _, fracture = notched_beam_test(beam["depth"], beam["width"], model.params, density, radius=float(r.mean()),
-                                        spread=_spread(r), cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
-                                        damping=damping)
+        radius, spread = radius_parameters(model.particle_radius)
+        fracture = beam_fracture_test(beam, model.params, density, radius=radius, spread=spread, damping=damping)
     gf_ref = mc2010_fracture_energy(fc)
     print(f"{'fracture energy [N/m]':26s}{fracture['fracture_energy']:9.1f}{'':14s}{gf_ref:12.1f}   (notched beam "
           f"d = {1e3 * fracture['depth']:g} mm; femdem study fracture)")

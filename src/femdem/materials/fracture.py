@@ -152,13 +152,14 @@ def _centrable(dy: np.ndarray) -> bool:
     return True
 
 
-def beam_mode(model: DEMModel, beam: NotchedBeam) -> tuple[np.ndarray, float, float]:
+def beam_mode(model: DEMModel, beam: NotchedBeam, bearings: "_Bearings | None" = None
+              ) -> tuple[np.ndarray, float, float]:
     """Static elastic response of the beam to the test's loading (`_Bearings`: the plate's load and the supports'
     reactions as forces, a free body), scaled to a unit deflection: (u (n, 6), the load per unit deflection
     [N/m], dCMOD/d delta [-]). Six pins (x, y, z of a left support sphere, y, z of a right one, z of a second left
     one off their line) hold the rigid motions; the forces are balanced, so they carry none."""
     K = network_stiffness(model)
-    bearings = _Bearings(model, beam)
+    bearings = _Bearings(model, beam) if bearings is None else bearings
     f = np.zeros((model.n_particles, 3))
     bearings.forces(f, 1.0)
     load = np.zeros((model.n_particles, 6))
@@ -294,7 +295,8 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
         raise InputError(f"max_cmod = {max_cmod:g} m: must be > 0")
     solver = DEMSolver(model, damping=damping, dt_safety=dt_safety)
     s = solver.state
-    u_mode, k_el, ratio = beam_mode(model, beam)
+    bearings = _Bearings(model, beam)
+    u_mode, k_el, ratio = beam_mode(model, beam, bearings)
     if not ratio > 0:
         raise SimulationError(f"notched beam: the elastic mode opens the crack mouth by {ratio:g} per unit deflection")
     k_c = k_el / ratio                                   # load per unit CMOD, elastic [N/m]
@@ -305,7 +307,6 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
     v0 = start * u_mode[:, :3]
     s.particle_v[:] = v0 - (mass * v0).sum(axis=0) / mass.sum()      # no rigid drift of the free body
     s.particle_omega[:] = start * u_mode[:, 3:]
-    bearings = _Bearings(model, beam)
     kinetic0 = solver.kinetic_energy()
     dt = solver.dt
     period = 2.0 * math.pi * math.sqrt(0.5 * float(model.particle_mass.sum()) / k_el)

@@ -21,9 +21,9 @@ import time
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
-
+from femdem.dem.packing import radius_parameters
 from femdem.errors import InputError
+from femdem.materials.calibration import FRACTURE_BEAM
 from femdem.materials.criteria import mc2010_fracture_energy
 from femdem.materials.fracture import notched_beam_test
 from femdem.studies.options import with_defaults
@@ -32,12 +32,12 @@ from femdem.studies.uniaxial import params_and_specimen
 
 DESCRIPTION = "fracture energy of notched beams in three-point bending (work of fracture) vs the fib MC2010 estimate"
 
-#: cmod_rate [m/s] and max_cmod [m] are those of a 50 mm deep beam; both scale with the depth (the same rotation
-#: rate of the halves, the same opening relative to the ligament)
-FULL = {"depths": "0.05,0.1", "width": 0.025, "cmod_rate": 0.01, "max_cmod": 1.0e-3, "stop_fraction": 0.02,
-        "softening": 0.0, "target": 0.0, "seed": 1}
+#: cmod_rate [m/s] and max_cmod [m] are those of the calibration's beam (`calibration.FRACTURE_BEAM`, 50 mm deep);
+#: both scale with the depth (the same rotation rate of the halves, the same opening relative to the ligament)
+FULL = {"depths": "0.05,0.1", "width": FRACTURE_BEAM["width"], "cmod_rate": FRACTURE_BEAM["cmod_rate"],
+        "max_cmod": FRACTURE_BEAM["max_cmod"], "stop_fraction": 0.02, "softening": 0.0, "target": 0.0, "seed": 1}
 QUICK = {**FULL, "depths": "0.04", "width": 0.016, "cmod_rate": 0.02, "max_cmod": 3.0e-4}
-REFERENCE_DEPTH = 0.05
+REFERENCE_DEPTH = FRACTURE_BEAM["depth"]
 
 
 def add_arguments(parser):
@@ -77,12 +77,13 @@ def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
     with progress_bar(0, "uniaxial tension and compression") as bar:
         ten, com = run_pair(specimen_model(x, r, lo, hi, params, density), make_specimen(x, r, lo, hi), progress=bar)
     target = opts["target"] or mc2010_fracture_energy(com.strength)
+    radius, spread = radius_parameters(r)
     beams = []
     for depth in opts["depths"]:
         scale = depth / REFERENCE_DEPTH
         with progress_bar(0, f"notched beam d = {1e3 * depth:g} mm") as bar:
-            res, info = notched_beam_test(depth, opts["width"], params, density, radius=float(r.mean()),
-                                          spread=_spread(r), seed=opts["seed"], cmod_rate=opts["cmod_rate"] * scale,
+            res, info = notched_beam_test(depth, opts["width"], params, density, radius=radius,
+                                          spread=spread, seed=opts["seed"], cmod_rate=opts["cmod_rate"] * scale,
                                           max_cmod=opts["max_cmod"] * scale, stop_fraction=opts["stop_fraction"],
                                           progress=bar)
         beams.append({**info, "curve": res})
@@ -97,10 +98,6 @@ def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
     _write(outdir / "fracture.csv", beams)
     _plot(outdir / "fracture.png", beams, target)
     return summary
-
-
-def _spread(r: np.ndarray) -> float:
-    return round(float((r.max() - r.min()) / (r.max() + r.min())), 2)
 
 
 def _write(path: Path, beams: list) -> None:
