@@ -33,6 +33,7 @@ FEM_RECORDS = "fem_2026-12-20.jsonl"          # `femdem bench fem ... --record`
 PACK_RECORDS = "pack_2026-12-21.jsonl"        # `femdem bench pack ... --record`
 CALIBRATE_RECORDS = "calibrate_2026-12-21.jsonl"
 REBAR_RECORDS = "rebar_2026-12-21.jsonl"
+DEM_ORDER = "dem_order_2026-12-21.jsonl"      # `femdem bench dem --order ... --record`, the orders alternated
 # the slab study's summaries hold no thread count or date: given here, from the runs' commands
 SLAB_STUDIES = [
     ("results/slab_study_2026-12-14.json", 1, "2026-12-14", "NUMBA_NUM_THREADS=1 femdem study slab"),
@@ -116,6 +117,32 @@ def dem_scaling() -> str:
             + table(["spheres", "interactions", "s/step", "ns/interaction-step", "held B/sphere", "held B/link",
                      "peak RSS MiB (/ goal)", "load"], body)
             + "\n\n![DEM scaling, 2 threads](../benchmarks/dem_scaling_prefetch_2026-12-15.png)")
+
+
+def dem_order() -> str:
+    """Every `femdem bench dem --order` record, each against the 'given' run of the same packing and thread count
+    just before it (the orders alternate: given, morton, shuffled)."""
+    body, given = [], {}
+    for r in read_jsonl(DEM_ORDER):
+        pack = Path(r["argv"][r["argv"].index("--pack") + 1]).name
+        key = (pack, r["threads"])
+        if r["order"] == "given":
+            given[key] = r["ns_per_interaction_step"]
+        ratio = r["ns_per_interaction_step"] / given[key] if key in given else float("nan")
+        body.append([_when(r), f"`{pack}`", n(r["spheres"]), n(r["links"]), r["threads"], r["order"],
+                     f"{r['link_row_distance_median']:.0f}",
+                     f"**{r['ns_per_interaction_step']:.1f}** ({r['ns_per_interaction_step_median']:.1f})",
+                     f"{ratio:.2f}", load(r["load_average"]), r["code"]])
+    return (f"### Sphere order (recorded, `benchmarks/{DEM_ORDER}`)\n\n"
+            "The DEM step on one packing numbered three ways: `given` (the file's order: YADE's `randomDensePack`, "
+            "or `femdem pack`'s x-slab cells), `morton` (along a Z-order curve, what a case does), `shuffled`; the "
+            "orders alternate, each against the `given` run just before it. Link gap: the median row distance of "
+            "a link's two spheres. ns per interaction-step, best of 3 batches of 100 steps (median). Command: "
+            "`femdem bench dem --pack P.txt --order O --threads T --record ...`; packings: `yade -n -x "
+            "benchmarks/yade_pack.py` (p122k_yade.txt), `femdem pack box --size 0.097 0.097 0.097 --radius 0.001 "
+            "--spread 0.25 --seed 1 --out p122k.txt`, the same with `--size 0.2 0.2 0.2` (p1M.txt).\n\n"
+            + table(["date (UTC)", "packing", "spheres", "links", "threads", "order", "link gap",
+                     "ns/interaction-step", "vs given", "load", "code"], body))
 
 
 def coupled_share() -> str:
@@ -251,7 +278,7 @@ def fem_recorded() -> str:
                      "load", "code", "command"], body))
 
 
-SECTIONS = [dem_yade, dem_scaling, slab_study, coupled_share, adaptive_conversion, fem_recorded, pack_recorded,
+SECTIONS = [dem_yade, dem_scaling, dem_order, slab_study, coupled_share, adaptive_conversion, fem_recorded, pack_recorded,
             calibrate_recorded, rebar_recorded, transcribed]
 
 

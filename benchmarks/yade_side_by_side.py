@@ -32,7 +32,7 @@ def femdem_run(args) -> dict:
     exe = shutil.which("femdem") or str(Path(sys.executable).with_name("femdem"))
     cmd = [exe, "bench", "dem", "--pack", args.pack, "--gamma", str(args.gamma), "--steps", str(args.steps),
            "--repeats", str(args.repeats), "--threads", str(args.threads), "--velocity", str(args.velocity),
-           "--no-breakdown"]
+           "--no-breakdown", "--order", "given"]     # the file's numbering, as YADE reads it: like for like
     env = dict(os.environ, NUMBA_NUM_THREADS=str(args.threads))
     out = subprocess.run(cmd, check=True, capture_output=True, text=True, env=env).stdout
     return json.loads(out.strip().splitlines()[-1])

@@ -22,7 +22,7 @@ LAYERS = {
     "io": 1,
     "dem": 2, "fem": 2, "contact": 2,
     "materials": 3, "reinforcement": 3, "coupling": 3,
-    "adaptive": 4,
+    "adaptive": 4, "parallel": 4,
     "solver": 5,
     "case": 6,
     "studies": 7,

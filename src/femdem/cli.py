@@ -157,9 +157,13 @@ def _cmd_study(args) -> int:
 def _cmd_bench(args) -> int:
     from femdem.bench.record import append_record, check_record_target
     from femdem.io.output import _jsonable
+    from femdem.parallel.mpi import launched_rank
 
     check_record_target(args.record)
-    result = _jsonable(args.bench_module.run(args))
+    result = args.bench_module.run(args)
+    if result is None or launched_rank() != 0:         # a bench on several ranks reports from rank 0
+        return 0
+    result = _jsonable(result)
     print(json.dumps(result))
     if args.record:
         append_record(args.record, args.bench, result, args.argv)
@@ -182,13 +186,20 @@ def main(argv: list[str] | None = None) -> int:
     from femdem.progress import set_quiet
 
     set_quiet(getattr(args, "quiet", False))
+    from femdem.parallel.mpi import launched_rank, one_process_only
+
     try:
+        several = not getattr(getattr(args, "bench_module", None), "MPI", False) and one_process_only(
+            " ".join(args.argv[:3 if args.command in ("study", "bench") else 2]))
+        if several:
+            raise several
         return int(args.handler(args) or 0)
     except (InputError, SimulationError) as exc:
         if getattr(args, "debug", False):
             raise
         kind = "error" if isinstance(exc, InputError) else "simulation failed"
-        print(f"femdem: {kind}: {exc}", file=sys.stderr)
+        if launched_rank() == 0:            # under mpiexec: one line, from rank 0
+            print(f"femdem: {kind}: {exc}", file=sys.stderr)
         return 2 if isinstance(exc, InputError) else 3
     except KeyboardInterrupt:
         print("femdem: interrupted", file=sys.stderr)

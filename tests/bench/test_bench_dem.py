@@ -76,6 +76,17 @@ def test_results_are_bitwise_identical_whatever_the_thread_count(capsys, pack, m
     assert len(set(sums.values())) == 1, sums
 
 
+def test_the_three_numberings_run_the_same_links_and_the_curve_keeps_them_close(capsys, pack):
+    """--order morton / given / shuffled: the same links and the same strain (each sphere keeps its velocity);
+    the median row distance of a link's spheres: the lattice's given order is already local, a shuffle is not."""
+    out = {o: _bench(capsys, pack[0], "--order", o, "--no-breakdown") for o in ("morton", "given", "shuffled")}
+    assert len({o["links"] for o in out.values()}) == 1 and {o["order"] for o in out.values()} == set(out)
+    force = {o["max_link_force_over_limit"] for o in out.values()}
+    assert max(force) - min(force) < 1e-9 * max(force)
+    gap = {k: o["link_row_distance_median"] for k, o in out.items()}
+    assert gap["morton"] <= 0.2 * gap["shuffled"] and gap["given"] <= 0.2 * gap["shuffled"], gap
+
+
 def test_a_larger_velocity_breaks_links_and_says_so(capsys, pack):
     out = _bench(capsys, pack[0], "--velocity", "50")
     assert out["links_broken"] > 0

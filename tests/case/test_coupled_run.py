@@ -11,6 +11,7 @@ from run_helpers import bad_run, restart_halfway
 from test_run import pvd_files
 
 from femdem.cli import main
+from femdem.dem.packing_file import read_packing
 from femdem.io.checkpoint import read_checkpoint
 from femdem.io.history import read_history
 
@@ -46,6 +47,12 @@ def test_coupled_outputs(coupled_run):
     # ParaView: spheres with alpha in [0, 1) (tied spheres > 0), the FE mesh with alpha, stress, displacement
     parts = meshio.read(out / pvd_files(out / "particles.pvd")[-1][1])
     assert parts.point_data["alpha"].max() > 0 and parts.point_data["alpha"].min() == 0
+    # the core's spheres carry their rows of the packing (numbered along the Morton curve in the model)
+    first = meshio.read(out / pvd_files(out / "particles.pvd")[0][1])
+    x, _ = read_packing(out / "packing.txt")
+    ids = first.point_data["id"]
+    assert len(np.unique(ids)) == len(ids) < len(x) and not np.all(np.diff(ids) > 0)
+    np.testing.assert_array_equal(first.points, x[ids])
     fe = meshio.read(out / pvd_files(out / "fe.pvd")[-1][1])
     assert {"displacement", "velocity", "alpha"} <= set(fe.point_data) and "stress" in fe.cell_data
     resolved = tomllib.loads((out / "case.toml").read_text())

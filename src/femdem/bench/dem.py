@@ -1,6 +1,9 @@
 """``femdem bench dem``: ns per interaction-step of the explicit DEM step on a packing file.
 
-The packing is read, cohesive links are created with the interaction range gamma, and the spheres get a
+The packing is read and numbered as ``--order`` says (``morton``: along a Z-order curve, as a case numbers it,
+`femdem.dem.order`; ``given``: the file's order; ``shuffled``: a seeded random permutation, the worst case; each
+sphere keeps its velocity, so the three run the same motion and ``link_row_distance_median`` says how far apart in
+memory a link's two spheres are), cohesive links are created with the interaction range gamma, and the spheres get a
 small non-uniform velocity field (a seeded random velocity and spin per sphere, see `strain_field`) so that
 every link is strained in tension/compression, shear and twist from the first step. The timed loop is
 `femdem.dem.simulation.DEMSolver.step` (link forces, contact forces, the fused gather + leapfrog + Verlet-list
@@ -30,10 +33,13 @@ from numba import njit, prange
 from femdem.errors import require
 
 DESCRIPTION = "ns per interaction-step of the explicit DEM step (links by gamma, strained) on a packing file"
+#: runs on several MPI ranks too (`mpiexec -n N femdem bench dem ...`: `femdem.parallel.dem`, see `run_ranks`)
+MPI = True
 
 CONCRETE = dict(young_de=3e10, stiffness_ratio=0.2, tensile_strength=3e6, cohesion=1e7,
                 friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0), softening=5.0)
 DENSITY = 2500.0          # kg/m^3, the same in the YADE side-by-side script
+ORDERS = ("morton", "given", "shuffled")
 
 
 def add_arguments(p) -> None:
@@ -46,6 +52,9 @@ def add_arguments(p) -> None:
     p.add_argument("--velocity", type=float, default=0.05, metavar="V",
                    help="amplitude of the random sphere velocities [m/s] (default 0.05)")
     p.add_argument("--seed", type=int, default=0, help="seed of the velocity field (default 0)")
+    p.add_argument("--order", choices=ORDERS, default="morton",
+                   help="sphere numbering: 'morton' along a Z-order curve as a case builds it (default), 'given' the "
+                        "file's, 'shuffled' a seeded random permutation of it")
     p.add_argument("--no-contacts", action="store_true", help="no contact detection during the run")
     p.add_argument("--no-breakdown", action="store_true", help="skip the per-term breakdown batch")
     p.add_argument("--bandwidth", action="store_true",
@@ -75,6 +84,17 @@ def _set_threads(threads: int | None) -> int:
     return threads
 
 
+def numbering(x: np.ndarray, r: np.ndarray, order: str, seed: int = 0) -> np.ndarray:
+    """The permutation that numbers the packing's spheres in `order` (`ORDERS`): x[perm] is the bench's packing."""
+    from femdem.dem.order import morton_order
+
+    if order == "morton":
+        return morton_order(x, radius=r)
+    if order == "shuffled":
+        return np.random.default_rng(seed).permutation(len(x)).astype(np.int64)
+    return np.arange(len(x), dtype=np.int64)
+
+
 def _make_solver(x, r, gamma: float, velocity: float, seed: int, contacts: bool):
     from femdem.dem.laws.hentz import HentzParams
     from femdem.dem.model import build_model
@@ -88,6 +108,16 @@ def _make_solver(x, r, gamma: float, velocity: float, seed: int, contacts: bool)
     v, omega = strain_field(x, r, velocity, seed)
     solver.state.particle_v[:] = v
     solver.state.particle_omega[:] = omega
+    return solver, link_s
+
+
+def _numbered_solver(x, r, gamma: float, velocity: float, seed: int, contacts: bool, perm: np.ndarray):
+    """`_make_solver` on the packing numbered by `perm`, each sphere with the velocity and spin it has in the
+    given numbering (so that every order runs the same motion)."""
+    solver, link_s = _make_solver(x[perm], r[perm], gamma, velocity, seed, contacts)
+    v, omega = strain_field(x, r, velocity, seed)
+    solver.state.particle_v[:] = v[perm]
+    solver.state.particle_omega[:] = omega[perm]
     return solver, link_s
 
 
@@ -219,10 +249,64 @@ def triad_bandwidth(n_bytes: int = 3 * 2**28, repeats: int = 5) -> dict:
             "triad_array_mib": 8 * n / 2**20}
 
 
+def run_ranks(args, comm, x, r, perm, contacts: bool, compile_s: float) -> dict | None:
+    """The bench on the ranks of `comm` (`femdem.parallel.dem.DistributedDEM`): the slowest rank's time per
+    batch, and per rank the spheres it owns and holds, the bytes it sends per step and its time in communication.
+    Returns the result on rank 0, None on the others."""
+    from femdem.dem.laws.hentz import HentzParams
+    from femdem.parallel.dem import DistributedDEM
+
+    params = HentzParams(gamma=args.gamma, **CONCRETE)
+    v, omega = strain_field(x, r, args.velocity, args.seed)
+    t0 = time.perf_counter()
+    dist = DistributedDEM(comm, x[perm], r[perm], params, density=DENSITY, dt_safety=0.8, contacts=contacts,
+                          particle_v=v[perm], particle_omega=omega[perm])
+    setup_s = time.perf_counter() - t0
+    dist.step()
+    batches, comm_s, sent = [], [], []
+    for _ in range(args.repeats):
+        comm.Barrier()
+        c0, b0 = dist.comm_seconds, dist.bytes_sent
+        t0 = time.perf_counter()
+        dist.run(args.steps)
+        comm.Barrier()
+        batches.append(time.perf_counter() - t0)
+        comm_s.append(dist.comm_seconds - c0)
+        sent.append(dist.bytes_sent - b0)
+    n_links = comm.allreduce(int(np.count_nonzero((dist.link_pairs[:, 0] >= dist.lo)
+                                                  & (dist.link_pairs[:, 0] < dist.hi))))
+    mine = {"owned": dist.hi - dist.lo, "held": len(dist.local_ids), "links_held": len(dist.link_pairs),
+            "bytes_sent_per_step": float(np.median(sent)) / args.steps,
+            "comm_seconds_per_step": float(np.median(comm_s)) / args.steps}
+    ranks = comm.gather(mine, root=0)
+    best = max(comm.allgather(min(batches)))      # every rank waits for the slowest in each step
+    if comm.Get_rank() != 0:
+        return None
+    n = len(x)
+    return {"spheres": n, "links": n_links, "interactions": n_links, "ranks": comm.Get_size(), "steps": args.steps,
+            "seconds": best, "ns_per_interaction_step": best / (args.steps * n_links) * 1e9,
+            "seconds_per_step": best / args.steps, "seconds_batches": batches, "repeats": args.repeats,
+            "order": args.order, "gamma": args.gamma, "threads": _threads_now(), "dt": dist.dt,
+            "compile_seconds": compile_s, "setup_seconds": setup_s, "contact_rebuilds": dist.rebuilds,
+            "per_rank": ranks,
+            "bytes_sent_per_step_per_rank": float(np.mean([q["bytes_sent_per_step"] for q in ranks])),
+            "comm_share": float(np.mean([q["comm_seconds_per_step"] for q in ranks])) / (best / args.steps),
+            "ghosts_per_owned": float(np.mean([(q["held"] - q["owned"]) / q["owned"] for q in ranks])),
+            "load_average": os.getloadavg()[0]}
+
+
+def _threads_now() -> int:
+    import numba
+
+    return numba.get_num_threads()
+
+
 def run(args) -> dict:
     import numba
 
+    from femdem.dem.order import locality
     from femdem.dem.packing_file import read_packing
+    from femdem.parallel.mpi import world_or_none
 
     require(args.steps >= 1, f"--steps = {args.steps}: must be >= 1")
     require(args.repeats >= 1, f"--repeats = {args.repeats}: must be >= 1")
@@ -241,10 +325,14 @@ def run(args) -> dict:
     small._build_contacts(small.contacts)
     compile_s = time.perf_counter() - t0
     del small
+    comm = world_or_none()
+    if comm is not None:
+        return run_ranks(args, comm, x, r, numbering(x, r, args.order, args.seed), contacts, compile_s)
 
     rss_before = _rss_bytes("VmRSS")
     peak_ok = _reset_peak_rss()
-    solver, link_s = _make_solver(x, r, args.gamma, args.velocity, args.seed, contacts)
+    perm = numbering(x, r, args.order, args.seed)
+    solver, link_s = _numbered_solver(x, r, args.gamma, args.velocity, args.seed, contacts, perm)
     model = solver.model
     n, m = model.n_particles, model.n_links
     solver.step()                                   # first step outside the timing (first touch of buffers)
@@ -274,7 +362,8 @@ def run(args) -> dict:
         "threads": threads, "threading_layer": numba.threading_layer(),
         "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", ""),
         "dt": solver.dt, "compile_seconds": compile_s, "link_search_seconds": link_s,
-        "contact_rebuild_batches": rebuilds,
+        "contact_rebuild_batches": rebuilds, "order": args.order,
+        "link_row_distance_median": locality(model.link_pairs),
     }
     if not args.no_breakdown:
         parts = _breakdown(solver, args.steps)

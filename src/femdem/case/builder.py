@@ -31,6 +31,7 @@ from femdem.case.inputs import (
     dem_packing,
     dem_params,
     dem_surface,
+    in_given_order,
 )
 from femdem.case.load import LoadedCase
 from femdem.errors import InputError
@@ -56,18 +57,20 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
 
     case, dem = loaded.case, loaded.case.dem
     params, density = dem_params(loaded)
-    x, r, volume = dem_packing(loaded) if checkpoint is None else (None, None, None)
-    if checkpoint is not None:
+    if checkpoint is None:
+        x, r, volume, ids = dem_packing(loaded)
+    else:
         x = checkpoint["dem/model/particle_x0"]
         r = checkpoint["dem/model/particle_radius"]
         volume = float(checkpoint["dem/model/volume"])
+        ids = checkpoint.get("dem/model/particle_id", np.arange(len(x), dtype=np.int64))
     bars = None
     if case.reinforcement is not None:
         bounds = _body_bounds(loaded, checkpoint, x=x, r=r)
         bars = _bars(loaded, *bounds)
         if checkpoint is None:      # the spheres inside the bars go; those left keep the density of the packing
             full = float(np.sum(r**3))
-            x, r = _without_spheres_in_bars(loaded, bars, x, r)
+            x, r, ids = _without_spheres_in_bars(loaded, bars, x, r, ids)
             volume *= float(np.sum(r**3)) / full
     model = build_model(x, r, params, density=de_density(density, r, volume),
                         surface=dem_surface(loaded, params, x, r))
@@ -99,6 +102,7 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
     supports = _held_sets(loaded, "dem", model.particle_x0, "sphere")
     part = DEMPart(solver, supports, volume=volume, energy_growth=case.run.energy_growth,
                    particles=case.output.particles, links=case.output.links)
+    part.particle_id = ids
     part.impactor = drv
     part.rebar = rebar
     if drv is not None:
@@ -112,7 +116,7 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
     from femdem.materials.params_file import params_to_dict
 
     return Built(parts=[part], dt=solver.dt, dt_critical=solver.dt_critical,
-                 info={"dem": params_to_dict(params, density)}, packing=(x, r))
+                 info={"dem": params_to_dict(params, density)}, packing=in_given_order(x, r, ids))
 
 
 def _build_fem(loaded: LoadedCase, checkpoint) -> Built:

@@ -32,6 +32,7 @@ from femdem.case.inputs import (
     dem_packing,
     dem_params,
     dem_surface,
+    in_given_order,
     region_object,
 )
 from femdem.case.load import LoadedCase
@@ -46,6 +47,7 @@ class Assembly:
     region: object
     bridging: object
     model: object                 # CoupledModel
+    particle_id: np.ndarray       # the user's number of each of the model's spheres
     fe_held: list
     de_held: list
     dt_fe: float
@@ -71,21 +73,23 @@ class CoupledAssembler:
         self.src = str(loaded.path)
         self.params, self.density = dem_params(loaded)
         if checkpoint is None:
-            x, r, volume = dem_packing(loaded)
+            x, r, volume, ids = dem_packing(loaded)
         else:
             x, r = checkpoint["coupled/input_x"], checkpoint["coupled/input_r"]
             volume = float(checkpoint["coupled/input_volume"])
-        self.packing = (x, r, volume)
+            ids = checkpoint.get("coupled/input_id", np.arange(len(x), dtype=np.int64))
+        #: (x, r, volume, ids) of the input packing in the model's numbering (`dem_packing`)
+        self.packing = (x, r, volume, ids)
         self.de_density = de_density(self.density, r, volume)
         self.mesh = _fe_mesh(loaded)
         self.impactor = _impactor(loaded, self.params)
         self.base_region = region_object(cs.region) if cs.region is not None else \
             default_core(self.impactor.imp, self.mesh, cs.core_factor, self.src)
-        self.x_de, self.r_de, self.bars, self.bounds = x, r, None, None
+        self.x_de, self.r_de, self.id_de, self.bars, self.bounds = x, r, ids, None, None
         if case.reinforcement is not None:     # the spheres inside the bars go (the density is the full packing's)
             self.bounds = _body_bounds(loaded, checkpoint, mesh=self.mesh)
             self.bars = _bars(loaded, *self.bounds)
-            self.x_de, self.r_de = _without_spheres_in_bars(loaded, self.bars, x, r)
+            self.x_de, self.r_de, self.id_de = _without_spheres_in_bars(loaded, self.bars, x, r, ids)
         #: the free-surface layer of the whole packing (None: surface_factor 1)
         self.surface = dem_surface(loaded, self.params, self.x_de, self.r_de, fe_mesh=self.mesh)
         spec = case.fem
@@ -193,7 +197,8 @@ class CoupledAssembler:
             node_k = impact_surface_stiffness(case.fem.young, br.elem_size)
         monitors = _monitors(loaded, particle_x0=dm.particle_x0, particle_radius=dm.particle_radius,
                              de_region=region, fe_mesh=br.fe_mesh)
-        return Assembly(region=region, bridging=br, model=model, fe_held=fe_held, de_held=de_held, dt_fe=dt_fe,
+        return Assembly(region=region, bridging=br, model=model, particle_id=self.id_de[br.particle_index],
+                        fe_held=fe_held, de_held=de_held, dt_fe=dt_fe,
                         dt_de=dt_de, dt_critical=dt_crit, monitors=monitors, node_ids=node_ids, node_k=node_k,
                         rebar=rebar)
 
@@ -219,17 +224,17 @@ def build_coupled(loaded: LoadedCase, checkpoint) -> Built:
         if checkpoint is None:
             _check_impactor_start(loaded, drv, model.dem.particle_x0, model.dem.particle_radius,
                                   asm.bridging.fe_mesh.node_x[drv.node_ids])
-    x, r, volume = asm_.packing
+    x, r, volume, ids = asm_.packing
     dem_part = DEMPart(sol.dem, asm.de_held, volume=volume, energy_growth=case.run.energy_growth,
                        particles=case.output.particles, links=case.output.links)
-    dem_part.particle_alpha = asm.bridging.particle_alpha
+    dem_part.particle_alpha, dem_part.particle_id = asm.bridging.particle_alpha, asm.particle_id
     fe_part = FEPart(model.fe, sol.fe_state, asm.fe_held, dt=dt, energy_growth=case.run.energy_growth,
                      write=case.output.fe)
     fe_part.work = sol.fe_work
     fe_part.dt_critical, sol.dem.dt_critical = asm.dt_fe, asm.dt_de      # with the bars' springs
     ft = _concrete_tensile_strength(loaded)
     part = CoupledPart(sol, dem_part, fe_part, impactor=drv, gravity=case.run.gravity,
-                       tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume),
+                       tensile_strength=ft if cs.stress_warning else None, packing=(x, r, volume, ids),
                        monitors=asm.monitors, adaptive=adaptive)
     if asm.rebar is not None:
         part.attach_rebar(asm.rebar)
@@ -247,7 +252,7 @@ def build_coupled(loaded: LoadedCase, checkpoint) -> Built:
                              f"{float(checkpoint['dem/dt']):.6g} s; a restart keeps the time step")
     return Built(parts=[part], dt=dt, dt_critical=asm.dt_critical, info={"dem": params_to_dict(asm_.params,
                                                                                                 asm_.density)},
-                 packing=(x, r))
+                 packing=in_given_order(x, r, ids))
 
 
 def _concrete_tensile_strength(loaded: LoadedCase) -> float:

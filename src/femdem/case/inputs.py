@@ -135,7 +135,10 @@ def dem_surface(loaded: LoadedCase, params, x: np.ndarray, r: np.ndarray, fe_mes
 
 
 def dem_packing(loaded: LoadedCase):
-    """(x, r, volume) of the DEM region: the packing file, or a packing generated in the region."""
+    """(x, r, volume, ids) of the DEM region: the packing file, or a packing generated in the region, numbered as
+    `dem.packing.order` says (`femdem.dem.order`: along the Morton curve by default); ``ids[i]`` is the row in the
+    file (or the generator's order) of the sphere the model numbers i."""
+    from femdem.dem.order import morton_order
     from femdem.dem.packing import pack_region
     from femdem.dem.packing_file import read_packing
 
@@ -143,13 +146,22 @@ def dem_packing(loaded: LoadedCase):
     if pk.file is not None:
         x, r = read_packing(loaded.existing_file("dem.packing.file", pk.file, "packing file"))
         lo, hi = (x - r[:, None]).min(axis=0), (x + r[:, None]).max(axis=0)
-        return x, r, float(np.prod(hi - lo))
-    region = region_object(pk.region)
-    try:
-        packed = pack_region(region, pk.radius, pk.spread, seed=pk.seed)
-    except InputError as exc:
-        raise InputError(f"{loaded.path}: dem.packing: {exc}") from None
-    return packed.particle_x, packed.particle_radius, float(region.volume)
+        volume = float(np.prod(hi - lo))
+    else:
+        region = region_object(pk.region)
+        try:
+            packed = pack_region(region, pk.radius, pk.spread, seed=pk.seed)
+        except InputError as exc:
+            raise InputError(f"{loaded.path}: dem.packing: {exc}") from None
+        x, r, volume = packed.particle_x, packed.particle_radius, float(region.volume)
+    ids = morton_order(x, radius=r) if pk.order == "morton" else np.arange(len(x), dtype=np.int64)
+    return np.ascontiguousarray(x[ids]), np.ascontiguousarray(r[ids]), volume, ids
+
+
+def in_given_order(x: np.ndarray, r: np.ndarray, ids: np.ndarray):
+    """The spheres (x, r) numbered `ids` in the user's order (the output's packing.txt reads like the input)."""
+    back = np.argsort(ids, kind="stable")
+    return x[back], r[back]
 
 
 def _impactor(loaded: LoadedCase, params):
@@ -318,15 +330,15 @@ def _check_steel_units(steel) -> None:
                              "(femdem reads Pa: 500 MPa is 5e8)")
 
 
-def _without_spheres_in_bars(loaded: LoadedCase, bars, x, r):
-    """(x, r) less the spheres whose centre lies inside a bar."""
+def _without_spheres_in_bars(loaded: LoadedCase, bars, x, r, ids):
+    """(x, r, ids) less the spheres whose centre lies inside a bar."""
     from femdem.reinforcement import spheres_in_bars
 
     keep = ~spheres_in_bars(bars, x)
     if keep.sum() < 2:
         raise InputError(f"{loaded.path}: reinforcement: the bars take the place of {int((~keep).sum())} of the "
                          f"{len(x)} spheres, leaving {int(keep.sum())} (are the bar diameters in metres?)")
-    return np.ascontiguousarray(x[keep]), np.ascontiguousarray(r[keep])
+    return np.ascontiguousarray(x[keep]), np.ascontiguousarray(r[keep]), ids[keep]
 
 
 def _de_step_with_rebar(model, rows) -> float:

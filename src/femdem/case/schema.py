@@ -71,6 +71,9 @@ class Packing(Section):
     radius: float | None = F(None, unit="m", doc="mean sphere radius of a generated packing", gt=0)
     spread: float = F(0.3, doc="relative radius spread S: radii uniform in [R(1-S), R(1+S)]", ge=0, lt=1)
     seed: int = F(1, doc="random seed of the generated packing", ge=0)
+    order: Literal["morton", "given"] = F("morton", doc="how the spheres are numbered in memory: `morton` along a "
+                                          "space-filling curve (a faster step; outputs carry each sphere's `id`, "
+                                          "its row in the file or the generator's order), `given` as they come")
 
     @model_validator(mode="after")
     def _one_source(self):

@@ -26,7 +26,7 @@ class CoupledPart:
         self.solver = solver
         self.dem_part, self.fe_part = dem_part, fe_part
         self.impactor, self.monitors = impactor, monitors
-        self.packing = packing                       # (x, r, volume) of the input packing (for restarts)
+        self.packing = packing                       # (x, r, volume, ids) of the input packing (for restarts)
         self.tensile_strength = tensile_strength
         self.adaptive = adaptive                     # a femdem.adaptive.AdaptiveCore, or None (fixed core)
         self.warnings: list[str] = []
@@ -67,6 +67,7 @@ class CoupledPart:
         self.solver = solver
         dp, fp = self.dem_part, self.fe_part
         dp.solver, dp.supports, dp.particle_alpha = solver.dem, asm.de_held, asm.bridging.particle_alpha
+        dp.particle_id = asm.particle_id
         fp.model, fp.state, fp.work, fp.supports = solver.model.fe, solver.fe_state, solver.fe_work, asm.fe_held
         fp.dt_critical = asm.dt_fe
         fp._f_int = np.zeros_like(solver.fe_state.node_u)
@@ -233,8 +234,9 @@ class CoupledPart:
         sol = self.solver
         out = self.dem_part.state_arrays()
         out.update(self.fe_part.state_arrays())
-        x, r, vol = self.packing
+        x, r, vol, ids = self.packing
         out.update({"coupled/input_x": x, "coupled/input_r": r, "coupled/input_volume": np.asarray(vol),
+                    "coupled/input_id": ids,
                     "coupled/work": np.array([sol.work_de, sol.work_fe]), "coupled/lambda": sol.lam,
                     "coupled/stress_ratio": np.array([self.stress_ratio["FE zone"], self.stress_ratio["overlap"]]),
                     "coupled/warned": np.array(["FE zone" in self._warned, "overlap" in self._warned])})

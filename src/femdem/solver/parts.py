@@ -90,6 +90,9 @@ class DEMPart:
         self.impactor = None          # an ImpactorDriver (femdem.solver.extras), set by the builder
         self.monitors = None          # Monitors of the DE region
         self.particle_alpha = None    # alpha at the sphere centres (coupled models)
+        #: (n,) the user's number of each sphere (its row in the packing file, `femdem.case.inputs.dem_packing`);
+        #: None: the model's own numbering
+        self.particle_id = None
         self.rebar = None             # a RebarDriver (femdem.solver.extras), set by the builder
         for s in supports:
             for c in s.fixed:
@@ -180,7 +183,8 @@ class DEMPart:
             bad = np.flatnonzero(~np.isfinite(arr).all(axis=1))
             if len(bad):
                 i = int(bad[0])
-                raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: {name} of sphere {i} near "
+                raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: {name} of sphere "
+                                      f"{self.sphere_id(i)} near "
                                       f"{_where(self.solver.model.particle_x0[i])} is not finite "
                                       f"({len(bad)} spheres)")
         kin, el = self._energy
@@ -188,8 +192,18 @@ class DEMPart:
             m = self.solver.model.particle_mass
             i = int(np.argmax(m * np.sum(st.particle_v ** 2, axis=1)))
             raise SimulationError(f"step {step} (t = {st.time:.6g} s): {self.label}: runaway energy {kin + el:.4g} J "
-                                  f"(more than {self.watch.growth:g} x its largest value so far); fastest sphere {i} "
+                                  f"(more than {self.watch.growth:g} x its largest value so far); fastest sphere "
+                                  f"{self.sphere_id(i)} "
                                   f"near {_where(self.solver.model.particle_x0[i])}")
+
+    def sphere_id(self, i: int) -> int:
+        """The user's number of the model's sphere i."""
+        return int(i if self.particle_id is None else self.particle_id[i])
+
+    def ids(self) -> np.ndarray:
+        """(n,) int64, the user's number of every sphere of the model."""
+        n = self.solver.model.n_particles
+        return np.arange(n, dtype=np.int64) if self.particle_id is None else np.asarray(self.particle_id, np.int64)
 
     # --- output -------------------------------------------------------------------------------------
     def write_frame(self, folder) -> None:
@@ -197,7 +211,8 @@ class DEMPart:
         if self._want["particles"]:
             series = self._get_series(folder, "particles")
             series.add(st.time, st.particle_x, point_data={
-                "radius": m.particle_radius, "velocity": st.particle_v, "displacement": st.particle_x - m.particle_x0,
+                "id": self.ids(), "radius": m.particle_radius, "velocity": st.particle_v,
+                "displacement": st.particle_x - m.particle_x0,
                 "rotation": st.particle_theta, "damage": sv.particle_damage(),
                 "alpha": self.particle_alpha if self.particle_alpha is not None else np.zeros(m.n_particles)})
             series.close()
@@ -243,6 +258,7 @@ class DEMPart:
         out.update({f"dem/contacts/{k}": np.asarray(v) for k, v in c.__dict__.items()})
         out["dem/model/particle_x0"] = sv.model.particle_x0
         out["dem/model/particle_radius"] = sv.model.particle_radius
+        out["dem/model/particle_id"] = self.ids()
         out["dem/model/volume"] = np.asarray(self.volume)
         out["dem/dt"] = np.asarray(sv.dt)
         out.update(self.watch.arrays("dem/"))

@@ -1,0 +1,427 @@
+"""The DEM step on several MPI ranks, with the numbers of one process bit for bit.
+
+Decomposition. The spheres are cut into consecutive ranges of their numbering (`femdem.parallel.partition`; a
+case numbers them along the Morton curve, so each range is a compact piece of space); rank k *owns* the spheres of
+its range. It also holds *ghosts*: copies of the spheres of other ranks that its own spheres interact with
+
+- every partner of a link of an owned sphere (for the whole run: a broken link stays a frictional contact), and
+- every sphere that may come within the contact range h = ``(1 + skin) 2 R_max`` of an owned one: those in the
+  cells of side h next to (or in) a cell that holds an owned sphere, chosen anew at each Verlet-list rebuild
+  (fragments that fly across a cut come in and go out this way).
+
+Each rank holds the links that touch an owned sphere (a link across a cut is held, and computed, on both ranks)
+and the contacts its spheres can make; the static per-sphere arrays of the packing (centres, radii, masses) are
+held whole on every rank, the dynamic ones and every link and contact array only for the rank's spheres.
+
+The step. Each rank runs `femdem.dem.simulation.DEMSolver`'s own kernels on its local spheres, numbered in the
+global order (the local index is the rank of the global id among the local ones). Because the numbering is
+monotone, each owned sphere sees its links and contacts in the order of the one-process run and sums their forces
+in that order; every link and contact force is computed from the same inputs; so every owned sphere's force,
+velocity and position come out bit for bit as in one process, for any rank count. After the leapfrog the owners
+send their ghosts' new x, v, omega and theta (one ``Alltoallv``); the Verlet-list test takes the largest
+displacement over all ranks (``Allreduce`` of a max, exact), so every rank rebuilds at the step one process would.
+
+What is not here yet (#21): the FE and coupled parts, the impactor and the bars, driven supports, outputs and
+checkpoints written from several ranks (`gather_state` gives rank 0 the whole state), re-cutting the ranges when
+the work moves, a distributed build of the packing arrays.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+
+from femdem.dem.contacts import ContactSet
+from femdem.dem.laws.hentz import INTACT, HentzParams
+from femdem.dem.links import create_links, link_csr
+from femdem.dem.model import DEMModel, DEMState, link_section, rolling_stiffness
+from femdem.dem.simulation import DEMSolver
+from femdem.dem.timestep import stable_step
+from femdem.errors import InputError
+from femdem.parallel.partition import curve_partition
+
+#: the dynamic per-sphere arrays a ghost carries: x, v, omega, theta
+_GHOST_COLUMNS = 12
+
+
+class _LocalSolver(DEMSolver):
+    """A DEMSolver on a rank's spheres whose Verlet skin is the whole model's (its smallest radius is not the
+    rank's)."""
+
+    def __init__(self, model, *, skin_abs: float, skin_rel: float, **kw):
+        super().__init__(model, contacts=False, **kw)
+        self._skin_abs, self._skin_rel = skin_abs, skin_rel
+
+    def _contact_skin_rel(self):
+        return self._skin_rel
+
+
+class DistributedDEM:
+    """A bonded-sphere DEM model stepped on the ranks of `comm` (module docstring).
+
+    Every rank passes the same packing and options. Parameters as `femdem.dem.model.build_model` and
+    `DEMSolver`, plus
+
+    cuts : (size + 1,) the ranges of spheres of the ranks (`curve_partition`); default: equal work, a sphere
+        counting 1 plus its links
+    particle_v, particle_omega : (n, 3) initial velocities and spins, default 0
+    fixed, v_fixed : (n, 3) translation components held at a velocity, default none
+    external_force : (n, 3) constant external forces [N], default 0
+    """
+
+    def __init__(self, comm, particle_x, particle_radius, params: HentzParams, *, density: float,
+                 cuts: np.ndarray | None = None, surface: np.ndarray | None = None,
+                 particle_weight: np.ndarray | None = None, dt: float | None = None, dt_safety: float = 0.8,
+                 damping: float = 0.0, contacts: bool = True, contact_skin: float = 0.1,
+                 particle_v: np.ndarray | None = None, particle_omega: np.ndarray | None = None,
+                 fixed: np.ndarray | None = None, v_fixed: np.ndarray | None = None,
+                 external_force: np.ndarray | None = None):
+        self.comm = comm
+        self.rank, self.size = comm.Get_rank(), comm.Get_size()
+        x0 = np.ascontiguousarray(particle_x, dtype=np.float64)
+        r = np.ascontiguousarray(particle_radius, dtype=np.float64)
+        n = len(r)
+        if x0.shape != (n, 3):
+            raise InputError("packing: positions must be (n, 3) and radii (n,)")
+        if self.size > n:
+            raise InputError(f"MPI: {self.size} ranks for {n} spheres: use at most one rank per sphere")
+        self.n, self.params, self.density = n, params, float(density)
+        self.particle_x0, self.particle_radius = x0, r
+        weight = np.ones(n) if particle_weight is None else np.asarray(particle_weight, np.float64)
+        self.particle_mass = density * 4.0 / 3.0 * math.pi * r**3 * weight
+        self.particle_inertia = 0.4 * self.particle_mass * r**2
+        self.particle_weight = weight
+        self.damping, self.detect_contacts = float(damping), bool(contacts)
+        self.skin_abs = contact_skin * float(r.min())
+        self.skin_rel = self.skin_abs / float(r.min())          # as DEMSolver computes it, to the last bit
+        self.halo = (1.0 + contact_skin) * 2.0 * float(r.max())     # contact range of the largest pair
+        self._grid = _Grid(x0.min(axis=0), self.halo)
+        self.fixed_all = np.zeros((n, 3), np.bool_) if fixed is None else np.asarray(fixed, np.bool_)
+        self.v_fixed_all = np.zeros((n, 3)) if v_fixed is None else np.asarray(v_fixed, np.float64)
+        self.external_all = np.zeros((n, 3)) if external_force is None else np.asarray(external_force, np.float64)
+        self.bytes_sent = 0                 # ghost and rebuild traffic sent by this rank
+        self.comm_seconds = 0.0             # wall time in exchanges and reductions
+        self.rebuilds = 0
+        self.ghosts_in = 0                  # spheres that became ghosts here after the start (fragments moving in)
+
+        self._links(surface, cuts)
+        self.dt_critical = self._critical_step()
+        self.dt = stable_step(self.dt_critical, dt_safety) if dt is None else float(dt)
+        if self.dt > self.dt_critical:
+            raise InputError(f"run.dt = {self.dt:g} s: must be <= the stable limit {self.dt_critical:.4g} s")
+        own = slice(self.lo, self.hi)
+        v = np.zeros((n, 3)) if particle_v is None else np.asarray(particle_v, np.float64)
+        w = np.zeros((n, 3)) if particle_omega is None else np.asarray(particle_omega, np.float64)
+        self._own_rows = {"x": x0[own].copy(), "v": v[own].copy(), "omega": w[own].copy(),
+                          "theta": np.zeros((self.hi - self.lo, 3))}
+        self.time, self.step_count = 0.0, 0
+        self.solver = None
+        self._localize(first=True)
+
+    # --- set-up ---------------------------------------------------------------------------------------
+    def _links(self, surface, cuts) -> None:
+        """The links that touch this rank's spheres (global ids, sorted as one process sorts them) and their
+        constants; the ranges of the ranks."""
+        p, x0, r, n = self.params, self.particle_x0, self.particle_radius, self.n
+        if cuts is None:
+            # equal work: each rank counts the links of its equal-count range, the counts are shared
+            first = curve_partition(np.ones(n), self.size)
+            pairs, _ = self._links_of_range(first[self.rank], first[self.rank + 1])
+            count = np.bincount(pairs.ravel(), minlength=n).astype(np.float64)
+            own = np.zeros(n, np.bool_)
+            own[first[self.rank]:first[self.rank + 1]] = True
+            count[~own] = 0.0
+            total = np.zeros(n)
+            self.comm.Allreduce(count, total)
+            cuts = curve_partition(1.0 + total, self.size)
+        cuts = np.asarray(cuts, np.int64)
+        if cuts.shape != (self.size + 1,) or cuts[0] != 0 or cuts[-1] != n or np.any(np.diff(cuts) < 1):
+            raise InputError(f"MPI: cuts must be {self.size + 1} increasing sphere numbers from 0 to {n}")
+        self.cuts = cuts
+        self.lo, self.hi = int(cuts[self.rank]), int(cuts[self.rank + 1])
+        pairs, d0 = self._links_of_range(self.lo, self.hi)
+        area = link_section(p, r, pairs, None if surface is None else np.asarray(surface, np.bool_))
+        kn = p.young_de * area / d0
+        self.link_pairs = pairs
+        self.link_d0, self.link_kn, self.link_ks = d0, kn, p.stiffness_ratio * kn
+        self.link_kr = rolling_stiffness(p, kn, r, pairs)
+        self.link_fn_max, self.link_coh0 = p.tensile_strength * area, p.cohesion * area
+        self.link_weight = np.ones(len(d0))
+        m = len(d0)
+        d = x0[pairs[:, 1]] - x0[pairs[:, 0]]
+        self.link_state = {"link_state": np.full(m, INTACT, np.int8), "link_kappa": np.zeros(m),
+                           "link_slip": np.zeros(m), "link_fs": np.zeros((m, 3)),
+                           "link_normal": np.ascontiguousarray(d / np.linalg.norm(d, axis=1)[:, None])
+                           if m else np.zeros((0, 3)),
+                           "link_mr": np.zeros((len(self.link_kr), 3))}
+        partners = np.unique(pairs.ravel())
+        self.partners = partners[(partners < self.lo) | (partners >= self.hi)]
+        self._partner_requests()
+
+    def _links_of_range(self, lo: int, hi: int):
+        """(pairs, d0) in global ids of every link with a sphere in lo..hi-1, in one process's order (sorted by
+        a, then b): the link search runs on the spheres within link range of the range's box."""
+        x0, r = self.particle_x0, self.particle_radius
+        reach = self.params.gamma * 2.0 * float(r.max())
+        grid = _Grid(x0.min(axis=0), reach)
+        near = np.flatnonzero(grid.near(x0, grid.cells(x0[lo:hi])))
+        pairs, d0 = create_links(x0[near], r[near], self.params.gamma)
+        pairs = near[pairs]
+        mine = ((pairs >= lo) & (pairs < hi)).any(axis=1)
+        return np.ascontiguousarray(pairs[mine]), np.ascontiguousarray(d0[mine])
+
+    def _partner_requests(self) -> None:
+        """Tell each rank which of its spheres are partners of this rank's links: ``self._send_partners[k]`` are
+        the owned spheres rank k holds as link partners for the whole run."""
+        owner = np.searchsorted(self.cuts, self.partners, side="right") - 1
+        wanted = [self.partners[owner == k] for k in range(self.size)]
+        got = self._alltoallv_ids(wanted)
+        self._send_partners = got
+
+    def _critical_step(self) -> float:
+        """The stable step of the whole model: the largest block-Gershgorin row over all ranks' own spheres
+        (each rank's rows of its own spheres are complete)."""
+        from femdem.dem.timestep import dem_row_bounds
+
+        rows = dem_row_bounds(self.link_pairs, self.link_kn, self.link_ks, self.particle_mass, self.link_weight,
+                              self.link_kr, self.particle_inertia)
+        lam = np.array([float(rows[self.lo:self.hi].max(initial=0.0))])
+        out = np.zeros(1)
+        self.comm.Allreduce(lam, out, op=_mpi().MAX)
+        return 2.0 / math.sqrt(out[0]) if out[0] > 0 else math.inf
+
+    # --- communication --------------------------------------------------------------------------------
+    def _alltoallv_ids(self, parts: list[np.ndarray]) -> list[np.ndarray]:
+        """Send parts[k] (int64 ids) to rank k; the ids each rank sent here, by rank."""
+        t0 = time.perf_counter()
+        counts = np.array([len(p) for p in parts], np.int64)
+        recv_counts = np.zeros(self.size, np.int64)
+        self.comm.Alltoall(counts, recv_counts)
+        send = np.concatenate(parts).astype(np.int64) if parts else np.zeros(0, np.int64)
+        recv = np.zeros(int(recv_counts.sum()), np.int64)
+        mpi = _mpi()
+        self.comm.Alltoallv([send, (counts, _offsets(counts)), mpi.INT64_T],
+                            [recv, (recv_counts, _offsets(recv_counts)), mpi.INT64_T])
+        self.bytes_sent += 8 * (len(send) + self.size)
+        self.comm_seconds += time.perf_counter() - t0
+        return np.split(recv, np.cumsum(recv_counts)[:-1])
+
+    def _alltoallv_rows(self, send: np.ndarray, counts: np.ndarray, recv_counts: np.ndarray) -> np.ndarray:
+        """Send the rows of `send` (float64, `_GHOST_COLUMNS` wide), counts[k] to rank k; the rows received."""
+        t0 = time.perf_counter()
+        c = _GHOST_COLUMNS
+        recv = np.empty((int(recv_counts.sum()), c))
+        mpi = _mpi()
+        self.comm.Alltoallv([send, (counts * c, _offsets(counts) * c), mpi.DOUBLE],
+                            [recv, (recv_counts * c, _offsets(recv_counts) * c), mpi.DOUBLE])
+        self.bytes_sent += send.nbytes
+        self.comm_seconds += time.perf_counter() - t0
+        return recv
+
+    def _max(self, value: float) -> float:
+        t0 = time.perf_counter()
+        out = np.zeros(1)
+        self.comm.Allreduce(np.array([value]), out, op=_mpi().MAX)
+        self.comm_seconds += time.perf_counter() - t0
+        return float(out[0])
+
+    # --- the local model ------------------------------------------------------------------------------
+    def _owned_rows(self) -> dict:
+        if self.solver is None:
+            return self._own_rows
+        s, own = self.solver.state, self._own
+        return {"x": s.particle_x[own], "v": s.particle_v[own], "omega": s.particle_omega[own],
+                "theta": s.particle_theta[own]}
+
+    def _localize(self, first: bool = False) -> None:
+        """Choose the ghosts (link partners and the spheres within contact range of this rank's box), bring their
+        state, and build the rank's model, state and solver on owned + ghosts in global order; the contacts
+        are (re)built there, keeping their history."""
+        own_rows = self._owned_rows()
+        x_own = own_rows["x"]
+        ids_own = np.arange(self.lo, self.hi)
+        cells = self._other_cells(x_own) if self.detect_contacts else None
+        send_ids = []
+        for k in range(self.size):
+            if k == self.rank:
+                send_ids.append(np.zeros(0, np.int64))
+                continue
+            near = ids_own[self._grid.near(x_own, cells[k])] if cells is not None else np.zeros(0, np.int64)
+            send_ids.append(np.union1d(near, self._send_partners[k]).astype(np.int64))
+        recv_ids = self._alltoallv_ids(send_ids)
+        self._send_rows = [ids - self.lo for ids in send_ids]
+        self._send_counts = np.array([len(i) for i in send_ids], np.int64)
+        self._recv_counts = np.array([len(i) for i in recv_ids], np.int64)
+        ghosts = np.concatenate(recv_ids) if recv_ids else np.zeros(0, np.int64)
+        local = np.concatenate([ids_own, ghosts])
+        order = np.argsort(local, kind="stable")
+        local = local[order]
+        if not first:
+            self.ghosts_in += int(np.count_nonzero(~np.isin(ghosts, self.local_ids)))
+        self.local_ids = local
+        self._own = np.searchsorted(local, ids_own)
+        # ghost rows in the order they arrive (rank by rank)
+        self._ghost_rows = np.searchsorted(local, ghosts)
+        rows = self._alltoallv_rows(self._pack_send(own_rows), self._send_counts, self._recv_counts)
+        self._build_local(local, own_rows, rows)
+
+    def _other_cells(self, x_own: np.ndarray) -> list[np.ndarray]:
+        """The grid cells (of the contact range's size) that each rank's spheres occupy now: a sphere of this rank
+        in a cell next to one of rank k's (or in it) may touch one of k's spheres, so k gets it as a ghost."""
+        mine = self._grid.cells(x_own)
+        t0 = time.perf_counter()
+        counts = np.array(self.comm.allgather(len(mine)), np.int64)
+        allcells = np.empty(int(counts.sum()), np.int64)
+        mpi = _mpi()
+        self.comm.Allgatherv(mine, [allcells, (counts, _offsets(counts)), mpi.INT64_T])
+        self.bytes_sent += mine.nbytes * (self.size - 1)
+        self.comm_seconds += time.perf_counter() - t0
+        return np.split(allcells, np.cumsum(counts)[:-1])
+
+    def _pack_send(self, own_rows: dict) -> np.ndarray:
+        idx = np.concatenate(self._send_rows) if self._send_rows else np.zeros(0, np.int64)
+        return np.ascontiguousarray(np.hstack([own_rows[k][idx] for k in ("x", "v", "omega", "theta")]))
+
+    def _build_local(self, local: np.ndarray, own_rows: dict, ghost_data: np.ndarray) -> None:
+        old = self.solver
+        nl = len(local)
+        pairs = np.searchsorted(local, self.link_pairs).astype(np.int64)
+        start, entry = link_csr(pairs, nl)
+        p = self.params
+        model = DEMModel(particle_x0=self.particle_x0[local], particle_radius=self.particle_radius[local],
+                         particle_mass=self.particle_mass[local], particle_inertia=self.particle_inertia[local],
+                         link_pairs=pairs, link_d0=self.link_d0, link_kn=self.link_kn, link_ks=self.link_ks,
+                         link_kr=self.link_kr, link_fn_max=self.link_fn_max, link_coh0=self.link_coh0,
+                         link_weight=self.link_weight, particle_link_start=start, particle_link_entry=entry,
+                         params=p, density=self.density)
+        arrays = {}
+        for j, k in enumerate(("x", "v", "omega", "theta")):
+            a = np.empty((nl, 3))
+            a[self._own] = own_rows[k]
+            a[self._ghost_rows] = ghost_data[:, 3 * j:3 * j + 3]
+            arrays[k] = a
+        state = DEMState(particle_x=arrays["x"], particle_v=arrays["v"], particle_omega=arrays["omega"],
+                         particle_theta=arrays["theta"], **self.link_state, time=self.time, step=self.step_count)
+        sv = _LocalSolver(model, skin_abs=self.skin_abs, skin_rel=self.skin_rel, dt=self.dt,
+                          damping=self.damping, state=state, particle_weight=self.particle_weight[local])
+        sv.fixed[:] = self.fixed_all[local]
+        sv.v_fixed[:] = self.v_fixed_all[local]
+        sv.external_force[:] = self.external_all[local]
+        sv.detect_contacts = self.detect_contacts
+        if self.detect_contacts:
+            sv.contacts = sv._build_contacts(None if old is None else
+                                             _renumbered(old.contacts, self._old_local, local))
+        self._old_local = local
+        self.solver = sv
+
+    # --- the step -------------------------------------------------------------------------------------
+    def step(self) -> None:
+        """One step of the whole model (every rank calls it)."""
+        sv = self.solver
+        sv._step_interactions()
+        sv._step_particles()
+        self.time, self.step_count = sv.state.time, sv.state.step
+        self._exchange_ghosts()
+        if self.detect_contacts:
+            disp = float(sv._disp_sq[self._own].max(initial=0.0))
+            if self._max(disp) >= self.skin_abs**2:
+                self.rebuilds += 1
+                self._localize()
+
+    def run(self, n_steps: int) -> None:
+        for _ in range(n_steps):
+            self.step()
+
+    def _exchange_ghosts(self) -> None:
+        s = self.solver.state
+        own = self._own
+        send = self._pack_send({"x": s.particle_x[own], "v": s.particle_v[own], "omega": s.particle_omega[own],
+                                "theta": s.particle_theta[own]})
+        rows = self._alltoallv_rows(send, self._send_counts, self._recv_counts)
+        g = self._ghost_rows
+        s.particle_x[g], s.particle_v[g] = rows[:, 0:3], rows[:, 3:6]
+        s.particle_omega[g], s.particle_theta[g] = rows[:, 6:9], rows[:, 9:12]
+
+    # --- results --------------------------------------------------------------------------------------
+    def gather_state(self, root: int = 0) -> dict | None:
+        """The whole model's state on rank `root` (None on the others), in one process's numbering and link
+        order: particle_x, particle_v, particle_omega, particle_theta (n, 3); link_pairs and every link_* state
+        array of the links, each link taken from the rank of its first sphere; n_contacts (the contacts whose
+        first sphere each rank owns)."""
+        s, own = self.solver.state, self._own
+        rows = np.hstack([s.particle_x[own], s.particle_v[own], s.particle_omega[own], s.particle_theta[own]])
+        first = (self.link_pairs[:, 0] >= self.lo) & (self.link_pairs[:, 0] < self.hi)
+        links = {"link_pairs": self.link_pairs[first]}
+        for k, v in self.link_state.items():
+            links[k] = v[first] if len(v) == len(first) else v
+        c = self.solver.contacts
+        n_contacts = int(np.count_nonzero(np.isin(self.local_ids[c.pairs[:, 0]], np.arange(self.lo, self.hi))))
+        got = self.comm.gather((rows, links, n_contacts), root=root)
+        if self.rank != root:
+            return None
+        allrows = np.vstack([g[0] for g in got])
+        out = {"particle_x": allrows[:, 0:3], "particle_v": allrows[:, 3:6], "particle_omega": allrows[:, 6:9],
+               "particle_theta": allrows[:, 9:12], "n_contacts": sum(g[2] for g in got)}
+        for k in got[0][1]:
+            out[k] = np.concatenate([g[1][k] for g in got])
+        return out
+
+
+class _Grid:
+    """Cubic cells of side `h` from `origin`: two points closer than h lie in the same or neighbouring cells."""
+
+    _B = 2**20          # cell indices offset by B and packed in 21 bits each
+
+    def __init__(self, origin: np.ndarray, h: float):
+        self.origin, self.h = np.asarray(origin, np.float64), float(h)
+
+    def _ijk(self, x: np.ndarray) -> np.ndarray:
+        ijk = np.floor((x - self.origin) / self.h).astype(np.int64) + self._B
+        return np.clip(ijk, 0, 2 * self._B - 1)
+
+    def _key(self, ijk: np.ndarray) -> np.ndarray:
+        b = 2 * self._B
+        return ijk[..., 0] + b * (ijk[..., 1] + b * ijk[..., 2])
+
+    def cells(self, x: np.ndarray) -> np.ndarray:
+        """The sorted keys of the cells that hold the points `x`."""
+        return np.unique(self._key(self._ijk(x)))
+
+    def near(self, x: np.ndarray, cells: np.ndarray) -> np.ndarray:
+        """(len(x),) bool: the points in one of `cells` or in a cell next to one."""
+        ijk = self._ijk(x)
+        hit = np.zeros(len(x), np.bool_)
+        if len(cells) == 0:
+            return hit
+        for d in np.array(np.meshgrid([-1, 0, 1], [-1, 0, 1], [-1, 0, 1])).reshape(3, -1).T:
+            keys = self._key(ijk + d)
+            pos = np.minimum(np.searchsorted(cells, keys), len(cells) - 1)
+            hit |= cells[pos] == keys
+        return hit
+
+
+def _renumbered(c: ContactSet, old_local: np.ndarray, new_local: np.ndarray) -> ContactSet:
+    """The contacts `c` (numbered in `old_local`) renumbered in `new_local`, those whose spheres both stay; their
+    order is kept (the renumbering is monotone), which `build_contacts` needs to find their history."""
+    if c.n == 0:
+        return c
+    g = old_local[c.pairs]
+    pos = np.searchsorted(new_local, g)
+    pos = np.minimum(pos, len(new_local) - 1)
+    keep = np.all(new_local[pos] == g, axis=1)
+    out = c.copy()
+    out.pairs = np.ascontiguousarray(pos[keep])
+    out.fs, out.normal = c.fs[keep], c.normal[keep]
+    return out
+
+
+def _offsets(counts: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64)
+
+
+def _mpi():
+    from mpi4py import MPI
+
+    return MPI
