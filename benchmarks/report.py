@@ -47,6 +47,8 @@ SLAB_STUDIES = [
      "NUMBA_NUM_THREADS=1 femdem study slab --set substeps=auto"),
     ("results/slab_study_substeps_auto_2threads_2026-12-20.json", 2, "2026-12-20",
      "NUMBA_NUM_THREADS=2 femdem study slab --set substeps=auto"),
+    ("results/slab_study_substeps_auto_morton_2026-12-21.json", 1, "2026-12-21 (spheres in Morton order)",
+     "NUMBA_NUM_THREADS=1 femdem study slab --set substeps=auto"),
 ]
 
 

@@ -189,7 +189,8 @@ def main(argv: list[str] | None = None) -> int:
     from femdem.parallel.mpi import launched_rank, one_process_only
 
     try:
-        several = not getattr(getattr(args, "bench_module", None), "MPI", False) and one_process_only(
+        on_ranks = getattr(args, "mpi", False) or getattr(getattr(args, "bench_module", None), "MPI", False)
+        several = not on_ranks and one_process_only(
             " ".join(args.argv[:3 if args.command in ("study", "bench") else 2]))
         if several:
             raise several
@@ -204,6 +205,11 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("femdem: interrupted", file=sys.stderr)
         return 130
+    except BaseException:
+        from femdem.parallel.mpi import abort_others
+
+        abort_others()          # a bug on one rank of several: stop them all rather than leave them waiting
+        raise
 
 
 if __name__ == "__main__":

@@ -55,19 +55,30 @@ def test_several_ranks_without_mpi4py_is_one_line_saying_how_to_install_it(monke
     assert mpi.world_or_none() is None
 
 
-def test_a_case_under_several_ranks_is_refused_in_one_line_from_rank_0(tmp_path, monkeypatch, capsys):
+def test_a_command_of_one_process_under_several_ranks_is_one_line_from_rank_0(tmp_path, monkeypatch, capsys):
+    from femdem.cli import main
+
+    monkeypatch.setenv("PMI_SIZE", "2")
+    for rank, lines in (("0", 1), ("1", 0)):
+        monkeypatch.setenv("PMI_RANK", rank)
+        assert main(["study", "patch", "--quick", "--out", str(tmp_path / "out")]) == 2
+        err = capsys.readouterr().err
+        assert len(err.strip().splitlines()) == lines
+        if lines:
+            assert "femdem study patch runs on one process today" in err
+        assert not (tmp_path / "out").exists()
+
+
+def test_a_run_under_several_ranks_without_mpi4py_says_how_to_install_it(tmp_path, monkeypatch, capsys):
     from femdem.cli import main
 
     case = tmp_path / "case.toml"
     case.write_text("[fem]\nbox = { lo = [0, 0, 0], hi = [0.1, 0.02, 0.02], elem_size = 0.01 }\n"
                     "[run]\nduration = 1e-6\n")
     monkeypatch.setenv("PMI_SIZE", "2")
-    for rank, lines in (("0", 1), ("1", 0)):
-        monkeypatch.setenv("PMI_RANK", rank)
-        assert main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"]) == 2
-        err = capsys.readouterr().err
-        assert len(err.strip().splitlines()) == lines
-        assert not (tmp_path / "out").exists()
     monkeypatch.setenv("PMI_RANK", "0")
-    main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"])
-    assert "femdem run runs on one process today" in capsys.readouterr().err
+    monkeypatch.setattr(mpi, "have_mpi4py", lambda: False)
+    assert main(["run", str(case), "--out", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1 and "pip install 'femdem[mpi]'" in err
+    assert not (tmp_path / "out").exists()

@@ -3,7 +3,8 @@
 DEM-only and FE-only cases are built here, coupled ones in `femdem.case.coupled`; what they share (packing, law,
 mesh, supports, impactor, monitors, reinforcement) is in `femdem.case.inputs`.
 
-`build(loaded, checkpoint=None)` returns a `Built` with the parts (`femdem.solver.parts`) and the time step. With a
+`build(loaded, checkpoint=None)` returns a `Built` with the parts (`femdem.solver.parts`) and the time step. Under
+mpiexec (several ranks) a DEM-only case is built in `femdem.case.ranks`. With a
 checkpoint, the DEM packing comes from the checkpoint (so the links, the stable step and the contact search are
 rebuilt identically, which makes a restart bitwise) and the time-varying state is restored from it.
 """
@@ -40,7 +41,14 @@ from femdem.solver.parts import DEMPart, FEPart
 
 def build(loaded: LoadedCase, checkpoint: dict | None = None) -> Built:
     """The parts of a case and the global time step (see module docstring)."""
+    from femdem.parallel.mpi import world_or_none
+
     case = loaded.case
+    comm = world_or_none()
+    if comm is not None:
+        from femdem.case.ranks import build_on_ranks
+
+        return build_on_ranks(loaded, checkpoint, comm)
     if checkpoint is not None and case.reinforcement is None and "rebar/geometry" in checkpoint:
         raise InputError(f"{loaded.path}: the checkpoint holds reinforcement, the case has no [reinforcement]: "
                          "restart it with the case that wrote it")

@@ -18,21 +18,25 @@ def register(sub, add_common):
     p.add_argument("--restart", default=None, metavar="CHECKPOINT",
                    help="continue from a checkpoint.npz (the case may change [run] and [output] only)")
     add_common(p)
-    p.set_defaults(handler=run)
+    p.set_defaults(handler=run, mpi=True)      # under mpiexec: a DEM-only case (femdem.case.ranks)
 
 
 def run(args) -> int:
     from femdem.case.load import load_case
     from femdem.cli import parse_set
     from femdem.case.run import RunInterrupted, run_case
+    from femdem.parallel.mpi import launched_rank
 
     loaded = load_case(args.case, parse_set(args.set))
     out = Path(args.out) if args.out else Path(Path(args.case).stem)
     try:
         summary = run_case(loaded, out, restart=args.restart)
     except RunInterrupted as exc:
-        print(f"femdem: {exc}", file=sys.stderr)
+        if launched_rank() == 0:
+            print(f"femdem: {exc}", file=sys.stderr)
         return 130
+    if launched_rank() != 0:            # under mpiexec rank 0 reports
+        return 0
     names = [n for n in summary.get("frames", {})]
     print(f"done: {summary['steps']} steps to t = {summary['time']:.6g} s in {summary['wall_seconds']:.1f} s")
     print(f"results in {out}/: summary.json, history.csv, case.toml, run.log, checkpoint.npz")

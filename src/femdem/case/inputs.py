@@ -20,6 +20,7 @@ class Built:
     dt_critical: float
     info: dict = field(default_factory=dict)      # resolved values worth writing (DEM law, density, ...)
     packing: tuple | None = None                  # (x, r) of the DEM region
+    comm: object = None                           # the MPI communicator of a run on several ranks
 
 
 def history_function(kind: str, time: float | None):

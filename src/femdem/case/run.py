@@ -213,6 +213,17 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                              "may change [run] and [output] only")
     built = build(loaded, checkpoint=ckpt)
     parts, dt = built.parts, built.dt
+    comm = built.comm
+    root = comm is None or comm.Get_rank() == 0
+    private = None
+    if not root:        # the other ranks step with rank 0 and write their (unused) files to a folder of their own
+        import tempfile
+
+        from femdem.progress import set_quiet
+
+        set_quiet(True)
+        private = Path(tempfile.mkdtemp(prefix=f"femdem-rank{comm.Get_rank()}-"))
+        out, log, finish = private / "out", (lambda *_: None), None
     sched = schedule(loaded, dt)
     step0 = int(ckpt["step"]) if ckpt is not None else 0
     if step0 >= sched.n_steps:
@@ -318,7 +329,7 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
                 if now - last_bar > 0.2:
                     bar.advance(pending, sim=f"t = {parts[0].time:.4g} s")
                     last_bar, pending = now, 0
-                if interrupted:
+                if _any(comm, interrupted):
                     path = checkpoint(step)
                     logf(f"interrupted (Ctrl-C) at step {step}")
                     raise RunInterrupted(f"interrupted at step {step} (t = {parts[0].time:.6g} s)", tmp, path)
@@ -347,7 +358,8 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
             history.close()
             from femdem.io.history import plot_history
 
-            plot_history(tmp / "history.csv", tmp / "history.png")
+            if root:
+                plot_history(tmp / "history.csv", tmp / "history.png")
             if finish is not None:
                 try:
                     finish(tmp)
@@ -363,16 +375,24 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         logf.close()
         logf = None
         _replace(tmp, out)
+        if private is not None:
+            shutil.rmtree(private, ignore_errors=True)
         return summary
     except SimulationError as exc:
         if logf:
             logf(f"FAILED: {exc}")
         _close(history, logf)
+        if private is not None:
+            shutil.rmtree(private, ignore_errors=True)
+            raise
         failed = _keep(tmp, out, "failed")
         raise SimulationError(f"{exc}; partial results and the last checkpoint (step {_ckpt_step(failed)}) in "
                               f"{failed}/ (continue with --restart {failed / CHECKPOINT})") from None
     except RunInterrupted as exc:
         _close(history, logf)
+        if private is not None:
+            shutil.rmtree(private, ignore_errors=True)
+            raise
         kept = _keep(tmp, out, "interrupted")
         raise RunInterrupted(f"{exc}; checkpoint {kept / CHECKPOINT} (continue with --restart "
                              f"{kept / CHECKPOINT})", kept, kept / CHECKPOINT) from None
@@ -380,10 +400,25 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         _close(history, logf)
         shutil.rmtree(tmp, ignore_errors=True)
         remove_empty(made)
+        if private is not None:
+            shutil.rmtree(private, ignore_errors=True)
         raise
     finally:
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
+
+
+def _any(comm, flags: list) -> bool:
+    """Whether any rank has a flag (Ctrl-C reaches the ranks at different steps: they stop at the same one)."""
+    if comm is None:
+        return bool(flags)
+    return bool(comm.allreduce(bool(flags), op=_mpi_max()))
+
+
+def _mpi_max():
+    from mpi4py import MPI
+
+    return MPI.MAX
 
 
 def _close(history, logf) -> None:

@@ -209,21 +209,28 @@ class DEMSolver:
 
     def link_damage(self) -> np.ndarray:
         """Per-link damage in [0, 1]: 1 when broken, else the tensile damage 1 - K_d/K_n."""
-        from femdem.dem.laws.hentz import BROKEN
-
         m, s = self.model, self.state
-        u_el = m.link_fn_max / m.link_kn
-        zeta = m.params.softening
-        kap = s.link_kappa
-        env = np.where(kap <= u_el, m.link_kn * kap,
-                       np.clip(m.link_fn_max * (u_el * (1 + zeta) - kap) / (u_el * zeta), 0.0, None))
-        dmg = np.where(kap > u_el, 1.0 - env / np.maximum(m.link_kn * kap, 1e-300), 0.0)
-        return np.where(s.link_state == BROKEN, 1.0, dmg)
+        return link_damage(m.link_fn_max, m.link_kn, s.link_kappa, s.link_state, m.params.softening)
 
     def particle_damage(self) -> np.ndarray:
         """Share of each particle's links that are broken."""
-        m = self.model
-        broken = (self.state.link_state != 0).astype(np.float64)
-        count = np.bincount(m.link_pairs.ravel(), minlength=m.n_particles).astype(np.float64)
-        nb = np.bincount(m.link_pairs.ravel(), weights=np.repeat(broken, 2), minlength=m.n_particles)
-        return np.divide(nb, count, out=np.zeros_like(nb), where=count > 0)
+        return particle_damage(self.model.link_pairs, self.state.link_state, self.model.n_particles)
+
+
+def link_damage(fn_max, kn, kappa, link_state, softening: float) -> np.ndarray:
+    """Per-link damage in [0, 1]: 1 when broken, else the tensile damage 1 - K_d/K_n of the Hentz envelope."""
+    from femdem.dem.laws.hentz import BROKEN
+
+    u_el = fn_max / kn
+    env = np.where(kappa <= u_el, kn * kappa,
+                   np.clip(fn_max * (u_el * (1 + softening) - kappa) / (u_el * softening), 0.0, None))
+    dmg = np.where(kappa > u_el, 1.0 - env / np.maximum(kn * kappa, 1e-300), 0.0)
+    return np.where(link_state == BROKEN, 1.0, dmg)
+
+
+def particle_damage(link_pairs, link_state, n_particles: int) -> np.ndarray:
+    """Share of each particle's links that are broken."""
+    broken = (link_state != 0).astype(np.float64)
+    count = np.bincount(link_pairs.ravel(), minlength=n_particles).astype(np.float64)
+    nb = np.bincount(link_pairs.ravel(), weights=np.repeat(broken, 2), minlength=n_particles)
+    return np.divide(nb, count, out=np.zeros_like(nb), where=count > 0)

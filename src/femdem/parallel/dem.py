@@ -317,10 +317,19 @@ class DistributedDEM:
         self.solver = sv
 
     # --- the step -------------------------------------------------------------------------------------
-    def step(self) -> None:
-        """One step of the whole model (every rank calls it)."""
+    def set_dt(self, dt: float) -> None:
+        """Another time step (at most the stable limit), before the first step."""
+        if dt > self.dt_critical:
+            raise InputError(f"run.dt = {dt:g} s: must be <= the stable limit {self.dt_critical:.4g} s")
+        self.dt = self.solver.dt = float(dt)
+
+    def step(self, between=None) -> None:
+        """One step of the whole model (every rank calls it); ``between(solver)``, if given, runs after the
+        interaction forces at t and before the advance (where the run loop takes the elastic energy)."""
         sv = self.solver
         sv._step_interactions()
+        if between is not None:
+            between(sv)
         sv._step_particles()
         self.time, self.step_count = sv.state.time, sv.state.step
         self._exchange_ghosts()
@@ -343,6 +352,81 @@ class DistributedDEM:
         g = self._ghost_rows
         s.particle_x[g], s.particle_v[g] = rows[:, 0:3], rows[:, 3:6]
         s.particle_omega[g], s.particle_theta[g] = rows[:, 6:9], rows[:, 9:12]
+
+    # --- reductions and gathers (every rank calls them) ---------------------------------------------------
+    @property
+    def own(self) -> np.ndarray:
+        """Local rows of the owned spheres (global ids lo .. hi - 1, in order)."""
+        return self._own
+
+    def first_links(self) -> np.ndarray:
+        """(m_local,) bool: the held links whose first sphere this rank owns (each link is one rank's so)."""
+        a = self.link_pairs[:, 0]
+        return (a >= self.lo) & (a < self.hi)
+
+    def first_contacts(self) -> np.ndarray:
+        """(n_contacts,) bool: the local contacts whose first sphere this rank owns."""
+        c = self.solver.contacts
+        a = self.local_ids[c.pairs[:, 0]] if c.n else np.zeros(0, np.int64)
+        return (a >= self.lo) & (a < self.hi)
+
+    def sum(self, values) -> np.ndarray:
+        """Element-wise sum over the ranks (to round-off: the order of the ranks' partial sums)."""
+        t0 = time.perf_counter()
+        v = np.atleast_1d(np.asarray(values, np.float64))
+        out = np.zeros_like(v)
+        self.comm.Allreduce(v, out)
+        self.comm_seconds += time.perf_counter() - t0
+        return out
+
+    def max(self, value: float) -> float:
+        return self._max(value)
+
+    def gather(self, local, root: int = 0):
+        """The ranks' `local` arrays stacked in rank order on `root` (None elsewhere): owned spheres' rows give the
+        whole model's in its numbering, first-sphere links' rows its links in their order."""
+        got = self.comm.gather(np.asarray(local), root=root)
+        return None if got is None else np.concatenate(got)
+
+    def link_numbers(self) -> np.ndarray:
+        """(m_local,) the number of each held link in one process's link order (sorted by first, then second
+        sphere): the first-sphere links of the ranks before this one come first; a link whose first sphere is
+        another rank's gets its number from that rank."""
+        first = self.first_links()
+        before = self.comm.exscan(int(np.count_nonzero(first))) or 0
+        out = np.empty(len(first), np.int64)
+        out[first] = before + np.arange(np.count_nonzero(first))
+        n = self.n
+        keys = self.link_pairs[:, 0] * n + self.link_pairs[:, 1]
+        mine = keys[first]
+        other = np.flatnonzero(~first)
+        owner = np.searchsorted(self.cuts, self.link_pairs[other, 0], side="right") - 1
+        asked = self._alltoallv_ids([keys[other][owner == k] for k in range(self.size)])
+        answers = [before + np.searchsorted(mine, q) for q in asked]
+        got = self._alltoallv_ids(answers)
+        for k in range(self.size):
+            out[other[owner == k]] = got[k]
+        return out
+
+    def restore(self, arrays: dict, prefix: str = "dem/") -> None:
+        """Continue from the whole model's state in one process's layout (a checkpoint of any rank count):
+        ``{prefix}state/*`` and ``{prefix}contacts/*``; every rank takes its spheres, links and contacts."""
+        st = {k[len(prefix) + 6:]: v for k, v in arrays.items() if k.startswith(prefix + "state/")}
+        own = slice(self.lo, self.hi)
+        self._own_rows = {"x": st["particle_x"][own].copy(), "v": st["particle_v"][own].copy(),
+                          "omega": st["particle_omega"][own].copy(), "theta": st["particle_theta"][own].copy()}
+        rows = self.link_numbers()
+        n_links = int(self.sum([np.count_nonzero(self.first_links())])[0])
+        for k in self.link_state:
+            whole = st[k]
+            if len(whole) and len(whole) != n_links:
+                raise InputError(f"checkpoint: {prefix}state/{k} has {len(whole)} rows, the case {n_links} links")
+            self.link_state[k] = np.ascontiguousarray(whole[rows]) if len(whole) else self.link_state[k]
+        self.time, self.step_count = float(st["time"]), int(st["step"])
+        self.solver = None
+        self._localize(first=True)
+        if self.detect_contacts:
+            self.solver.contacts = _local_contacts(arrays, prefix, self.local_ids)
 
     # --- results --------------------------------------------------------------------------------------
     def gather_state(self, root: int = 0) -> dict | None:
@@ -415,6 +499,23 @@ def _renumbered(c: ContactSet, old_local: np.ndarray, new_local: np.ndarray) -> 
     out.pairs = np.ascontiguousarray(pos[keep])
     out.fs, out.normal = c.fs[keep], c.normal[keep]
     return out
+
+
+def _local_contacts(arrays: dict, prefix: str, local: np.ndarray) -> ContactSet:
+    """The contacts of a whole model's checkpoint between two spheres of `local`, renumbered there, with their
+    Verlet reference positions (one process's contact set restricted to the rank's spheres)."""
+    from femdem.dem.links import link_csr
+
+    c = {k[len(prefix) + 9:]: v for k, v in arrays.items() if k.startswith(prefix + "contacts/")}
+    pairs = c["pairs"]
+    pos = np.minimum(np.searchsorted(local, pairs), len(local) - 1)
+    keep = np.all(local[pos] == pairs, axis=1) if len(pairs) else np.zeros(0, np.bool_)
+    pairs = np.ascontiguousarray(pos[keep]).astype(np.int64)
+    fields = {k: np.ascontiguousarray(v[keep]) for k, v in c.items()
+              if isinstance(v, np.ndarray) and v.ndim and len(v) == len(keep) and k != "pairs"}
+    start, entry = link_csr(pairs, len(local))
+    return ContactSet(pairs=pairs, start=start, entry=entry, x_build=np.ascontiguousarray(c["x_build"][local]),
+                      skin=float(c["skin"]), **fields)
 
 
 def _offsets(counts: np.ndarray) -> np.ndarray:

@@ -45,8 +45,24 @@ def one_process_only(command: str) -> InputError | None:
     n = launched_ranks()
     if n <= 1:
         return None
-    return InputError(f"{command} runs on one process today (on several ranks: `femdem bench dem`); started as one "
-                      f"of {n} ranks: run it without mpiexec")
+    return InputError(f"{command} runs on one process today (on several ranks: `femdem run` of a DEM-only case, "
+                      f"`femdem bench dem`); started as one of {n} ranks: run it without mpiexec")
+
+
+def abort_others() -> None:
+    """After an unexpected error on one of several ranks: print it and abort every rank (the others would wait
+    in their next exchange for ever). Nothing when this process is alone or MPI is not started."""
+    import sys
+    import traceback
+
+    if launched_ranks() <= 1 or "mpi4py.MPI" not in sys.modules:
+        return
+    from mpi4py import MPI
+
+    if MPI.Is_initialized() and not MPI.Is_finalized():
+        traceback.print_exc()
+        sys.stderr.flush()
+        MPI.COMM_WORLD.Abort(1)
 
 
 def have_mpi4py() -> bool:
@@ -67,13 +83,17 @@ def world():
 
 
 def world_or_none():
-    """COMM_WORLD when this process runs under several ranks, None for a serial run; InputError when it runs
-    under several ranks without mpi4py."""
+    """COMM_WORLD when this process runs under several ranks, None for a serial run (MPI is then not even
+    started); InputError when it runs under several ranks without mpi4py, or with an MPI that sees another number
+    of ranks than the launcher started (N copies of a serial run would write over one another)."""
     n = launched_ranks()
     if n > 1 and not have_mpi4py():
         raise InputError(f"MPI: started as one of {n} ranks but mpi4py is not installed; install it with "
                          f"{INSTALL}")
-    if not have_mpi4py():
+    if n <= 1:
         return None
     comm = world()
-    return comm if comm.Get_size() > 1 else None
+    if comm.Get_size() != n:
+        raise InputError(f"MPI: started as one of {n} ranks but MPI sees {comm.Get_size()}: mpiexec and mpi4py use "
+                         "different MPI libraries (use the mpiexec installed with femdem[mpi], beside this python)")
+    return comm

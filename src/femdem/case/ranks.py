@@ -1,0 +1,71 @@
+"""Case → parts on several MPI ranks (`mpiexec -n N femdem run CASE.toml`): a DEM-only case on
+`femdem.parallel.dem.DistributedDEM`, with the packing, law, supports, gravity and checkpoints of a one-process run.
+
+Every rank reads the case and the packing and builds its share; the state is the one-process run's bit for bit,
+and a checkpoint of either restarts on any number of ranks (`femdem.solver.distributed_part`). Not on several ranks
+yet (#21): FE and coupled regions, the impactor, reinforcement, monitors; such a case is refused in one line.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem.case.inputs import (
+    Built,
+    _check_dt,
+    _held_sets,
+    dem_packing,
+    dem_params,
+    dem_surface,
+    in_given_order,
+)
+from femdem.case.load import LoadedCase
+from femdem.errors import InputError
+
+
+def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
+    from femdem.dem.model import de_density
+    from femdem.materials.params_file import params_to_dict
+    from femdem.parallel.dem import DistributedDEM
+    from femdem.solver.distributed_part import DistributedDEMPart
+
+    case, dem = loaded.case, loaded.case.dem
+    missing = [name for name, there in (("[fem]", case.fem is not None), ("[coupling]", case.coupling is not None),
+                                        ("[impactor]", case.impactor is not None),
+                                        ("[reinforcement]", case.reinforcement is not None),
+                                        ("[[output.monitors]]", bool(case.output.monitors))) if there]
+    if dem is None or missing:
+        what = ", ".join(missing) if missing else "no [dem]"
+        raise InputError(f"{loaded.path}: on several MPI ranks femdem runs DEM-only cases today ({what} in this "
+                         f"one); run it on one process")
+    params, density = dem_params(loaded)
+    if checkpoint is None:
+        x, r, volume, ids = dem_packing(loaded)
+    else:
+        x = checkpoint["dem/model/particle_x0"]
+        r = checkpoint["dem/model/particle_radius"]
+        volume = float(checkpoint["dem/model/volume"])
+        ids = checkpoint.get("dem/model/particle_id", np.arange(len(x), dtype=np.int64))
+    v0 = np.tile(np.asarray(dem.initial_velocity, float), (len(x), 1))
+    try:
+        dist = DistributedDEM(comm, x, r, params, density=de_density(density, r, volume),
+                              surface=dem_surface(loaded, params, x, r), dt_safety=case.run.dt_safety,
+                              damping=dem.damping, contacts=dem.contacts, contact_skin=dem.contact_skin,
+                              particle_v=v0)
+    except InputError as exc:
+        raise InputError(f"{loaded.path}: {exc}") from None
+    dist.set_dt(_check_dt(loaded, dist.dt_critical))
+    g = np.asarray(case.run.gravity, float)
+    if np.any(g):
+        dist.external_all[:] = dist.particle_mass[:, None] * g[None, :]
+        dist.solver.external_force[:] = dist.external_all[dist.local_ids]
+    supports = _held_sets(loaded, "dem", x, "sphere")
+    part = DistributedDEMPart(dist, supports, volume=volume, energy_growth=case.run.energy_growth,
+                              particles=case.output.particles, links=case.output.links, particle_id=ids)
+    if checkpoint is not None:
+        part.restore(checkpoint)
+        if float(checkpoint["dem/dt"]) != dist.dt:
+            raise InputError(f"{loaded.path}: run.dt = {dist.dt:.6g} s differs from the checkpoint's "
+                             f"{float(checkpoint['dem/dt']):.6g} s; a restart keeps the time step")
+    return Built(parts=[part], dt=dist.dt, dt_critical=dist.dt_critical, info={"dem": params_to_dict(params, density)},
+                 packing=in_given_order(x, r, ids), comm=comm)

@@ -1,0 +1,299 @@
+"""The DEM region of a case on several MPI ranks: `DEMPart`'s interface over `femdem.parallel.dem.DistributedDEM`.
+
+Every rank holds one of these and the run loop calls the same methods on every rank in the same order (each is
+collective). The state is one process's bit for bit (`femdem.parallel.dem`); what the run writes comes from rank 0:
+
+- frames and checkpoints gather the whole model on rank 0 in one process's numbering and layout, so a checkpoint
+  is the one a single process writes, array for array, and restarts on any number of ranks;
+- history rows sum the ranks' partial sums (energies, reactions, counts): equal to one process's to round-off
+  (the order of the partial sums), counts exactly;
+- the checks (non-finite values, runaway energy) see the whole model's values, so every rank stops at the same
+  step with the same message.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from femdem.dem.forces import link_elastic_energy
+from femdem.dem.simulation import link_damage, particle_damage
+from femdem.errors import SimulationError
+from femdem.solver.parts import DEMPart, EnergyWatch, HeldSet, _where
+
+#: the ContactSet arrays with a row per contact (the CSR index and the Verlet reference are rebuilt or per sphere)
+CONTACT_ROWS = ("d0", "kn", "ks", "fn_max", "coh0", "weight", "state", "kappa", "slip", "fs", "normal", "force",
+                "cross")
+
+
+class DistributedDEMPart(DEMPart):
+    """The DEM region of a DEM-only case on the ranks of ``dist.comm`` (module docstring)."""
+
+    def __init__(self, dist, supports: list[HeldSet], *, volume: float, energy_growth: float,
+                 particles: bool = True, links: bool = False, particle_id: np.ndarray | None = None):
+        self.dist = dist
+        self.volume = float(volume)
+        self.supports = supports
+        self.watch = EnergyWatch(energy_growth)
+        self._series = {}
+        self._want = {"particles": particles, "links": links}
+        self._energy = (0.0, 0.0)
+        self._reaction = {}
+        self.impactor = self.monitors = self.particle_alpha = self.rebar = None
+        self.particle_id = particle_id
+        self.root = dist.rank == 0
+        for s in supports:
+            for c in (*s.fixed, *s.driven):
+                dist.fixed_all[s.ids, c] = True
+                dist.v_fixed_all[s.ids, c] = 0.0
+        self._push_supports()
+
+    # --- what DEMPart reads from its solver --------------------------------------------------------------
+    @property
+    def solver(self):
+        return self.dist.solver
+
+    @property
+    def dt_critical(self) -> float:
+        return self.dist.dt_critical
+
+    @property
+    def time(self) -> float:
+        return self.dist.time
+
+    def _push_supports(self) -> None:
+        sv, local = self.dist.solver, self.dist.local_ids
+        sv.fixed[:] = self.dist.fixed_all[local]
+        sv.v_fixed[:] = self.dist.v_fixed_all[local]
+
+    def _drive(self):
+        t_half = self.dist.time + 0.5 * self.dist.dt
+        for s in self.supports:
+            for c, (amp, hist) in s.driven.items():
+                self.dist.v_fixed_all[s.ids, c] = amp * hist(t_half)
+        if any(s.driven for s in self.supports):
+            self.dist.solver.v_fixed[:] = self.dist.v_fixed_all[self.dist.local_ids]
+
+    # --- the step ---------------------------------------------------------------------------------------
+    def step(self, record: bool) -> None:
+        d = self.dist
+        self._drive()
+        taken = {}
+
+        def between(sv):
+            if record:
+                taken["v_old"] = sv.state.particle_v[d.own].copy()
+                taken["elastic"] = self._elastic(sv)
+
+        rebuilds = d.rebuilds
+        d.step(between)
+        if d.rebuilds != rebuilds:           # new local numbering: the supports' rows again
+            self._push_supports()
+        if record:
+            kin = self._kinetic()
+            self._energy = (kin, taken["elastic"])
+            self._reactions(taken["v_old"])
+
+    def _elastic(self, sv) -> float:
+        d = self.dist
+        m, s = sv.model, sv.state
+        first = d.first_links()
+        mr = s.link_mr[first] if len(s.link_mr) else s.link_mr
+        kr = m.link_kr[first] if len(m.link_kr) else m.link_kr
+        local = link_elastic_energy(s.link_state[first], m.link_kn[first], m.link_ks[first], kr, m.link_d0[first],
+                                    np.ascontiguousarray(m.link_pairs[first]), s.particle_x, s.link_fs[first], mr,
+                                    m.link_weight[first])
+        return float(d.sum([local])[0])
+
+    def _kinetic(self) -> float:
+        d = self.dist
+        s, own = d.solver.state, d.own
+        m, inertia = d.particle_mass[d.lo:d.hi], d.particle_inertia[d.lo:d.hi]
+        v, w = s.particle_v[own], s.particle_omega[own]
+        local = 0.5 * np.sum(m * np.sum(v * v, axis=1)) + 0.5 * np.sum(inertia * np.sum(w * w, axis=1))
+        return float(d.sum([local])[0])
+
+    def _mine(self, ids: np.ndarray) -> np.ndarray:
+        d = self.dist
+        return ids[(ids >= d.lo) & (ids < d.hi)]
+
+    def _reactions(self, v_old_own) -> None:
+        d = self.dist
+        sv = d.solver
+        values, keys = [], []
+        for s in self.supports:
+            ids = self._mine(s.ids)
+            rows = d.own[ids - d.lo]
+            for c in s.components:
+                m = d.particle_mass[ids]
+                r = m * (sv.state.particle_v[rows, c] - v_old_own[ids - d.lo, c]) / sv.dt - sv.force[rows, c]
+                values.append(float(r.sum()))
+                keys.append((s.name, c))
+        total = d.sum(values) if values else []
+        self._reaction = dict(zip(keys, (float(v) for v in total)))
+
+    def initial_energies(self) -> None:
+        self._energy = (self._kinetic(), 0.0)
+
+    # --- history, checks, summary ------------------------------------------------------------------------
+    def _counts(self) -> tuple[int, int]:
+        d = self.dist
+        s, c = d.solver.state, d.solver.contacts
+        broken = np.count_nonzero(s.link_state[d.first_links()])
+        active = np.count_nonzero(np.any(c.force[d.first_contacts()] != 0.0, axis=1)) if c.n else 0
+        b, a = d.sum([broken, active])
+        return int(b), int(a)
+
+    def n_links(self) -> int:
+        return int(self.dist.sum([np.count_nonzero(self.dist.first_links())])[0])
+
+    def history(self) -> dict:
+        d = self.dist
+        kin, el = self._energy
+        broken, active = self._counts()
+        row = {"dem_kinetic_energy": kin, "dem_elastic_energy": el, "dem_broken_links": broken,
+               "dem_broken_fraction": broken / max(self.n_links(), 1), "dem_contacts": active}
+        s = d.solver.state
+        sums = []
+        for sup in self.supports:
+            ids = self._mine(sup.ids)
+            rows = d.own[ids - d.lo]
+            for c in sup.components:
+                sums.append(float(np.sum(s.particle_x[rows, c] - d.particle_x0[ids, c])))
+        total = iter(d.sum(sums)) if sums else iter(())
+        for sup in self.supports:
+            for c in sup.components:
+                axis = "xyz"[c]
+                row[f"{sup.name}_dem_force_{axis}"] = self._reaction.get((sup.name, c), 0.0)
+                row[f"{sup.name}_dem_disp_{axis}"] = float(next(total)) / len(sup.ids) if len(sup.ids) else 0.0
+        return row
+
+    def check(self, step: int, watch: bool = True) -> None:
+        d = self.dist
+        s, own = d.solver.state, d.own
+        for name, arr in (("position", s.particle_x), ("velocity", s.particle_v),
+                          ("angular velocity", s.particle_omega)):
+            bad = np.flatnonzero(~np.isfinite(arr[own]).all(axis=1))
+            first = float(d.lo + bad[0]) if len(bad) else np.inf
+            count = d.sum([len(bad)])[0]
+            if count:
+                i = int(-d.max(-first))
+                raise SimulationError(f"step {step} (t = {d.time:.6g} s): {self.label}: {name} of sphere "
+                                      f"{self.sphere_id(i)} near {_where(d.particle_x0[i])} is not finite "
+                                      f"({int(count)} spheres)")
+        kin, el = self._energy
+        if watch and self.watch.exceeded(kin + el):
+            m = d.particle_mass[d.lo:d.hi]
+            e = m * np.sum(s.particle_v[own] ** 2, axis=1)
+            k = int(np.argmax(e)) if len(e) else 0
+            fastest = d.comm.allgather((float(e[k]) if len(e) else -1.0, d.lo + k))
+            i = max(fastest, key=lambda t: (t[0], -t[1]))[1]
+            raise SimulationError(f"step {step} (t = {d.time:.6g} s): {self.label}: runaway energy {kin + el:.4g} J "
+                                  f"(more than {self.watch.growth:g} x its largest value so far); fastest sphere "
+                                  f"{self.sphere_id(i)} near {_where(d.particle_x0[i])}")
+
+    def summary(self) -> dict:
+        d = self.dist
+        s, own = d.solver.state, d.own
+        broken, _ = self._counts()
+        n_links = self.n_links()
+        disp = np.linalg.norm(s.particle_x[own] - d.particle_x0[d.lo:d.hi], axis=1)
+        contacts = int(d.sum([np.count_nonzero(d.first_contacts())])[0])
+        return {"n_particles": d.n, "n_links": n_links, "mean_coordination": 2.0 * n_links / max(d.n, 1),
+                "dt_critical": d.dt_critical, "broken_links": broken, "broken_fraction": broken / max(n_links, 1),
+                "max_displacement": d.max(float(disp.max(initial=0.0))), "kinetic_energy": self._kinetic(),
+                "contacts": contacts, "ranks": d.size}
+
+    def describe(self) -> str:
+        d = self.dist
+        n_links = self.n_links()
+        held = d.comm.allgather(len(d.local_ids) - (d.hi - d.lo))
+        return (f"DEM: {d.n} spheres, {n_links} links (coordination {2.0 * n_links / max(d.n, 1):.2f}), stable "
+                f"step {d.dt_critical:.4g} s; on {d.size} MPI ranks ({d.hi - d.lo} spheres on rank 0, ghosts "
+                f"{min(held)}-{max(held)} a rank)")
+
+    # --- output (gathered on rank 0) -------------------------------------------------------------------------
+    def _whole(self) -> dict | None:
+        """The whole model's spheres and first-sphere links on rank 0 (None elsewhere)."""
+        d = self.dist
+        sv = d.solver
+        s, own = sv.state, d.own
+        first = d.first_links()
+        rows = np.hstack([s.particle_x[own], s.particle_v[own], s.particle_omega[own], s.particle_theta[own],
+                          sv.force[own], sv.torque[own]])
+        particles = d.gather(rows)
+        links = {k: d.gather(v[first] if len(v) == len(first) else np.zeros((0, 3)))
+                 for k, v in (("pairs", d.link_pairs), *((k, s.__dict__[k]) for k in d.link_state))}
+        links["force"] = d.gather(sv.link_force[first])
+        links["kn"] = d.gather(d.link_kn[first])
+        links["fn_max"] = d.gather(d.link_fn_max[first])
+        c = sv.contacts
+        cf = d.first_contacts()
+        contacts = {k: d.gather(getattr(c, k)[cf]) for k in CONTACT_ROWS}
+        contacts["pairs"] = d.gather(d.local_ids[c.pairs[cf]] if c.n else np.zeros((0, 2), np.int64))
+        contacts["x_build"] = d.gather(c.x_build[own])
+        if not self.root:
+            return None
+        return {"particles": particles, "links": links, "contacts": contacts, "skin": c.skin}
+
+    def write_frame(self, folder) -> None:
+        whole = self._whole()
+        if whole is None:
+            return
+        d = self.dist
+        p, lk = whole["particles"], whole["links"]
+        x = np.ascontiguousarray(p[:, 0:3])
+        pairs = lk["pairs"].astype(np.int64).reshape(-1, 2)
+        broken = (lk["link_state"] != 0).astype(np.float64)
+        damage = particle_damage(pairs, lk["link_state"], d.n)
+        if self._want["particles"]:
+            series = self._get_series(folder, "particles")
+            series.add(d.time, x, point_data={
+                "id": self.ids(), "radius": d.particle_radius, "velocity": p[:, 3:6],
+                "displacement": x - d.particle_x0, "rotation": p[:, 9:12], "damage": damage,
+                "alpha": np.zeros(d.n)})
+            series.close()
+        if self._want["links"]:
+            series = self._get_series(folder, "links")
+            force = lk["force"]
+            fn = np.einsum("ij,ij->i", force, lk["link_normal"])
+            dmg = link_damage(lk["fn_max"], lk["kn"], lk["link_kappa"], lk["link_state"], d.params.softening)
+            series.add(d.time, x, cells=[("line", pairs)],
+                       cell_data={"force": [force], "normal_force": [fn], "damage": [dmg], "broken": [broken]})
+            series.close()
+
+    def ids(self) -> np.ndarray:
+        n = self.dist.n
+        return np.arange(n, dtype=np.int64) if self.particle_id is None else np.asarray(self.particle_id, np.int64)
+
+    # --- checkpoint ----------------------------------------------------------------------------------------
+    def state_arrays(self) -> dict:
+        """One process's checkpoint arrays on rank 0 (empty elsewhere)."""
+        from femdem.dem.links import link_csr
+
+        whole = self._whole()
+        if whole is None:
+            return {}
+        d = self.dist
+        p, lk, c = whole["particles"], whole["links"], whole["contacts"]
+        out = {"dem/state/particle_x": p[:, 0:3], "dem/state/particle_v": p[:, 3:6],
+               "dem/state/particle_omega": p[:, 6:9], "dem/state/particle_theta": p[:, 9:12]}
+        for k in d.link_state:
+            out[f"dem/state/{k}"] = lk[k]
+        out["dem/state/time"], out["dem/state/step"] = np.asarray(d.time), np.asarray(d.step_count)
+        pairs = c["pairs"].astype(np.int64).reshape(-1, 2)
+        start, entry = link_csr(pairs, d.n)
+        contacts = dict(c, pairs=pairs, start=start, entry=entry)
+        for k in d.solver.contacts.__dict__:
+            out[f"dem/contacts/{k}"] = np.asarray(whole["skin"] if k == "skin" else contacts[k])
+        out["dem/model/particle_x0"] = d.particle_x0
+        out["dem/model/particle_radius"] = d.particle_radius
+        out["dem/model/particle_id"] = self.ids()
+        out["dem/model/volume"] = np.asarray(self.volume)
+        out["dem/dt"] = np.asarray(d.dt)
+        out.update(self.watch.arrays("dem/"))
+        return out
+
+    def restore(self, arrays: dict) -> None:
+        self.dist.restore(arrays)
+        self._push_supports()
+        self.watch.restore(arrays, "dem/")

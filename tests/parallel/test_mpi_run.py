@@ -1,0 +1,116 @@
+"""`mpiexec -n N femdem run CASE.toml` on a DEM-only case (tests/case/case_texts.DEM_CASE: a column crushed by a
+platen, links breaking, contacts forming): the checkpoint is one process's array for array, the frames too, the
+history to round-off; a checkpoint restarts on another number of ranks bit for bit; a case that needs what the
+ranks do not have yet is refused in one line. Needs femdem[mpi] (see test_mpi_dem.py)."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import meshio
+import numpy as np
+import pytest
+from test_mpi_dem import mpiexec, needs_mpi
+
+from femdem.io.checkpoint import read_checkpoint
+from femdem.io.history import read_history
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "case"))
+from case_texts import COUPLED_CASE, DEM_CASE  # noqa: E402
+
+CLI = "import sys; from femdem.cli import main; sys.exit(main())"
+#: the arrays whose values come from the history's energies (a sum over the ranks, to round-off)
+ROUND_OFF = {"dem/energy_watch"}
+
+
+def femdem(ranks: int, *args, tmp: Path, check: bool = True):
+    env = dict(os.environ, NUMBA_NUM_THREADS="1", OMP_NUM_THREADS="1", TMPDIR=str(tmp))
+    cmd = [sys.executable, "-c", CLI, *args]
+    if ranks > 1:
+        cmd = [mpiexec(), "-n", str(ranks), *cmd]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, env=env)
+    if check:
+        assert proc.returncode == 0, proc.stdout[-3000:] + proc.stderr[-3000:]
+    return proc
+
+
+def same_checkpoints(a: Path, b: Path) -> None:
+    ca, cb = read_checkpoint(a), read_checkpoint(b)
+    assert set(ca) == set(cb)
+    for key in ca:
+        if key == "case":
+            continue
+        if key in ROUND_OFF:
+            np.testing.assert_allclose(ca[key], cb[key], rtol=1e-12, err_msg=key)
+        else:
+            np.testing.assert_array_equal(ca[key], cb[key], err_msg=key)
+
+
+@pytest.fixture(scope="module")
+def runs(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("mpirun")
+    (folder / "case.toml").write_text(DEM_CASE)
+    tmp = folder / "tmp"
+    tmp.mkdir()
+    out = {}
+    for ranks in (1, 2, 3):
+        out[ranks] = folder / f"r{ranks}"
+        femdem(ranks, "run", str(folder / "case.toml"), "--out", str(out[ranks]), "--quiet", tmp=tmp)
+    return folder, out, tmp
+
+
+@needs_mpi
+@pytest.mark.parametrize("ranks", [2, 3])
+def test_the_ranks_write_what_one_process_writes(runs, ranks):
+    folder, out, tmp = runs
+    same_checkpoints(out[1] / "checkpoint.npz", out[ranks] / "checkpoint.npz")
+    for name in ("particles", "links"):
+        a = meshio.read(sorted(out[1].glob(f"{name}_*.vtu"))[-1])
+        b = meshio.read(sorted(out[ranks].glob(f"{name}_*.vtu"))[-1])
+        np.testing.assert_array_equal(a.points, b.points)
+        for k in a.point_data:
+            np.testing.assert_array_equal(a.point_data[k], b.point_data[k], err_msg=k)
+        for k in a.cell_data:
+            np.testing.assert_array_equal(a.cell_data[k][0], b.cell_data[k][0], err_msg=k)
+    ha, hb = read_history(out[1] / "history.csv"), read_history(out[ranks] / "history.csv")
+    assert set(ha) == set(hb)
+    for k in ha:
+        scale = max(float(np.abs(ha[k]).max()), 1e-300)
+        np.testing.assert_allclose(hb[k], ha[k], rtol=0, atol=1e-12 * scale, err_msg=k)
+    for k in ("dem_broken_links", "dem_contacts", "step"):
+        np.testing.assert_array_equal(ha[k], hb[k])
+    s1, s = (json.loads((out[r] / "summary.json").read_text())["dem"] for r in (1, ranks))
+    assert s["ranks"] == ranks and s["broken_links"] == s1["broken_links"] > 0 and s["contacts"] == s1["contacts"]
+    assert (out[ranks] / "packing.txt").read_text() == (out[1] / "packing.txt").read_text()
+    assert not list(tmp.iterdir())                       # the other ranks left nothing behind
+
+
+@needs_mpi
+def test_a_checkpoint_restarts_on_another_number_of_ranks(runs, tmp_path):
+    folder, out, tmp = runs
+    full = read_checkpoint(out[1] / "checkpoint.npz")
+    n, dt = int(full["step"]), float(full["dem/dt"])
+    half = {}
+    for ranks in (1, 3):
+        half[ranks] = tmp_path / f"half{ranks}"
+        femdem(ranks, "run", str(folder / "case.toml"), "--out", str(half[ranks]), "--quiet", "--set",
+               f"run.duration={(n // 2) * dt!r}", "--set", f"output.interval={1.2e-4 / 4!r}", tmp=tmp)
+    same_checkpoints(half[1] / "checkpoint.npz", half[3] / "checkpoint.npz")
+    for start, ranks in ((1, 2), (3, 1)):
+        rest = tmp_path / f"rest{start}to{ranks}"
+        femdem(ranks, "run", str(folder / "case.toml"), "--out", str(rest), "--quiet", "--restart",
+               str(half[start] / "checkpoint.npz"), tmp=tmp)
+        same_checkpoints(out[1] / "checkpoint.npz", rest / "checkpoint.npz")
+
+
+@needs_mpi
+def test_a_case_the_ranks_cannot_run_yet_is_one_line(tmp_path):
+    (tmp_path / "case.toml").write_text(COUPLED_CASE)
+    proc = femdem(2, "run", str(tmp_path / "case.toml"), "--out", str(tmp_path / "out"), "--quiet", tmp=tmp_path,
+                  check=False)
+    assert proc.returncode == 2, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "on several MPI ranks femdem runs DEM-only cases today" in lines[0], lines
+    assert not (tmp_path / "out").exists()
