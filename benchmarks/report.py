@@ -34,6 +34,7 @@ PACK_RECORDS = "pack_2026-12-21.jsonl"        # `femdem bench pack ... --record`
 CALIBRATE_RECORDS = "calibrate_2026-12-21.jsonl"
 REBAR_RECORDS = "rebar_2026-12-21.jsonl"
 DEM_ORDER = "dem_order_2026-12-21.jsonl"      # `femdem bench dem --order ... --record`, the orders alternated
+DEM_MPI = "dem_mpi_2026-12-21.jsonl"          # `[mpiexec -n 2] femdem bench dem ... --record`, alternated
 # the slab study's summaries hold no thread count or date: given here, from the runs' commands
 SLAB_STUDIES = [
     ("results/slab_study_2026-12-14.json", 1, "2026-12-14", "NUMBA_NUM_THREADS=1 femdem study slab"),
@@ -145,6 +146,29 @@ def dem_order() -> str:
             "--spread 0.25 --seed 1 --out p122k.txt`, the same with `--size 0.2 0.2 0.2` (p1M.txt).\n\n"
             + table(["date (UTC)", "packing", "spheres", "links", "threads", "order", "link gap",
                      "ns/interaction-step", "vs given", "load", "code"], body))
+
+
+def dem_mpi() -> str:
+    """Every record of DEM_MPI: one process at 1 thread, two ranks of 1 thread, one process at 2 threads, in turn."""
+    body = []
+    for r in read_jsonl(DEM_MPI):
+        pack = Path(r["argv"][r["argv"].index("--pack") + 1]).name
+        ranks = r.get("ranks", 1)
+        mpi = (f"{r['bytes_sent_per_step_per_rank'] / 1e6:.2f}", f"{100 * r['comm_share']:.1f} %",
+               f"{100 * r['ghosts_per_owned']:.1f} %") if ranks > 1 else ("–", "–", "–")
+        body.append([_when(r), f"`{pack}`", n(r["spheres"]), ranks, r["threads"],
+                     f"**{r['seconds_per_step']:.4f}**", f"{r['ns_per_interaction_step']:.1f}", *mpi,
+                     load(r["load_average"]), r["code"]])
+    return (f"### The DEM step on two MPI ranks (recorded, `benchmarks/{DEM_MPI}`)\n\n"
+            "The same packing (Morton order) on one process with 1 thread, on two ranks of 1 thread "
+            "(`femdem.parallel.dem`: the same numbers bit for bit), and on one process with 2 threads, in turn; "
+            "best of 3 batches. MB sent: ghost rows sent per step by a rank (the rebuilds' traffic included); "
+            "comm: the share of the step a rank spends in exchanges and reductions; ghosts: the spheres a rank "
+            "holds for others, over those it owns. Commands: `NUMBA_NUM_THREADS=1 femdem bench dem --pack P.txt "
+            "--threads 1 --steps S --repeats 3 --no-breakdown`, the same under `mpiexec -n 2`, and "
+            "`NUMBA_NUM_THREADS=2 ... --threads 2` (docs/parallel.md).\n\n"
+            + table(["date (UTC)", "packing", "spheres", "ranks", "threads", "s/step", "ns/interaction-step",
+                     "MB sent/step/rank", "comm", "ghosts", "load", "code"], body))
 
 
 def coupled_share() -> str:
@@ -280,7 +304,7 @@ def fem_recorded() -> str:
                      "load", "code", "command"], body))
 
 
-SECTIONS = [dem_yade, dem_scaling, dem_order, slab_study, coupled_share, adaptive_conversion, fem_recorded, pack_recorded,
+SECTIONS = [dem_yade, dem_scaling, dem_order, dem_mpi, slab_study, coupled_share, adaptive_conversion, fem_recorded, pack_recorded,
             calibrate_recorded, rebar_recorded, transcribed]
 
 
