@@ -29,7 +29,7 @@ from femdem.case.inputs import (
     _make_rebar,
     _monitors,
     _without_spheres_in_bars,
-    dem_packing,
+    dem_packing_or_checkpoint,
     dem_params,
     dem_surface,
     in_given_order,
@@ -65,13 +65,7 @@ def _build_dem(loaded: LoadedCase, checkpoint) -> Built:
 
     case, dem = loaded.case, loaded.case.dem
     params, density = dem_params(loaded)
-    if checkpoint is None:
-        x, r, volume, ids = dem_packing(loaded)
-    else:
-        x = checkpoint["dem/model/particle_x0"]
-        r = checkpoint["dem/model/particle_radius"]
-        volume = float(checkpoint["dem/model/volume"])
-        ids = checkpoint.get("dem/model/particle_id", np.arange(len(x), dtype=np.int64))
+    x, r, volume, ids = dem_packing_or_checkpoint(loaded, checkpoint)
     bars = None
     if case.reinforcement is not None:
         bounds = _body_bounds(loaded, checkpoint, x=x, r=r)

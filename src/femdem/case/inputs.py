@@ -159,6 +159,15 @@ def dem_packing(loaded: LoadedCase):
     return np.ascontiguousarray(x[ids]), np.ascontiguousarray(r[ids]), volume, ids
 
 
+def dem_packing_or_checkpoint(loaded: LoadedCase, checkpoint):
+    """`dem_packing`, or the packing a DEM-only run's checkpoint holds (a restart rebuilds the same model)."""
+    if checkpoint is None:
+        return dem_packing(loaded)
+    x = checkpoint["dem/model/particle_x0"]
+    ids = checkpoint.get("dem/model/particle_id", np.arange(len(x), dtype=np.int64))
+    return x, checkpoint["dem/model/particle_radius"], float(checkpoint["dem/model/volume"]), ids
+
+
 def in_given_order(x: np.ndarray, r: np.ndarray, ids: np.ndarray):
     """The spheres (x, r) numbered `ids` in the user's order (the output's packing.txt reads like the input)."""
     back = np.argsort(ids, kind="stable")

@@ -14,7 +14,7 @@ from femdem.case.inputs import (
     Built,
     _check_dt,
     _held_sets,
-    dem_packing,
+    dem_packing_or_checkpoint,
     dem_params,
     dem_surface,
     in_given_order,
@@ -39,13 +39,7 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
         raise InputError(f"{loaded.path}: on several MPI ranks femdem runs DEM-only cases today ({what} in this "
                          f"one); run it on one process")
     params, density = dem_params(loaded)
-    if checkpoint is None:
-        x, r, volume, ids = dem_packing(loaded)
-    else:
-        x = checkpoint["dem/model/particle_x0"]
-        r = checkpoint["dem/model/particle_radius"]
-        volume = float(checkpoint["dem/model/volume"])
-        ids = checkpoint.get("dem/model/particle_id", np.arange(len(x), dtype=np.int64))
+    x, r, volume, ids = dem_packing_or_checkpoint(loaded, checkpoint)
     v0 = np.tile(np.asarray(dem.initial_velocity, float), (len(x), 1))
     try:
         dist = DistributedDEM(comm, x, r, params, density=de_density(density, r, volume),

@@ -18,7 +18,7 @@ import numpy as np
 from femdem.dem.forces import link_elastic_energy
 from femdem.dem.simulation import link_damage, particle_damage
 from femdem.errors import SimulationError
-from femdem.solver.parts import DEMPart, EnergyWatch, HeldSet, _where
+from femdem.solver.parts import DEMPart, HeldSet, _where
 
 #: the ContactSet arrays with a row per contact (the CSR index and the Verlet reference are rebuilt or per sphere)
 CONTACT_ROWS = ("d0", "kn", "ks", "fn_max", "coh0", "weight", "state", "kappa", "slip", "fs", "normal", "force",
@@ -31,14 +31,7 @@ class DistributedDEMPart(DEMPart):
     def __init__(self, dist, supports: list[HeldSet], *, volume: float, energy_growth: float,
                  particles: bool = True, links: bool = False, particle_id: np.ndarray | None = None):
         self.dist = dist
-        self.volume = float(volume)
-        self.supports = supports
-        self.watch = EnergyWatch(energy_growth)
-        self._series = {}
-        self._want = {"particles": particles, "links": links}
-        self._energy = (0.0, 0.0)
-        self._reaction = {}
-        self.impactor = self.monitors = self.particle_alpha = self.rebar = None
+        self._fields(supports, volume, energy_growth, particles, links)
         self.particle_id = particle_id
         self.root = dist.rank == 0
         for s in supports:

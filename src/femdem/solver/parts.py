@@ -80,6 +80,16 @@ class DEMPart:
     def __init__(self, solver, supports: list[HeldSet], *, volume: float, energy_growth: float,
                  particles: bool = True, links: bool = False):
         self.solver = solver
+        self._fields(supports, volume, energy_growth, particles, links)
+        for s in supports:
+            for c in s.fixed:
+                solver.fixed[s.ids, c] = True
+                solver.v_fixed[s.ids, c] = 0.0
+            for c in s.driven:
+                solver.fixed[s.ids, c] = True
+
+    def _fields(self, supports, volume, energy_growth, particles, links) -> None:
+        """What every DEM part holds besides its solver (`femdem.solver.distributed_part` too)."""
         self.volume = float(volume)      # region volume [m^3] that set the DE density (kept for restarts)
         self.supports = supports
         self.watch = EnergyWatch(energy_growth)
@@ -94,12 +104,6 @@ class DEMPart:
         #: None: the model's own numbering
         self.particle_id = None
         self.rebar = None             # a RebarDriver (femdem.solver.extras), set by the builder
-        for s in supports:
-            for c in s.fixed:
-                solver.fixed[s.ids, c] = True
-                solver.v_fixed[s.ids, c] = 0.0
-            for c in s.driven:
-                solver.fixed[s.ids, c] = True
 
     @property
     def dt_critical(self) -> float:
