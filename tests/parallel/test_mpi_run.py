@@ -21,6 +21,33 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "case"))
 from case_texts import COUPLED_CASE, DEM_CASE  # noqa: E402
 
 CLI = "import sys; from femdem.cli import main; sys.exit(main())"
+
+# a steel ball at 20 m/s on a DEM block held at its base (the impactor's reaction sums the spheres of all ranks)
+IMPACT_CASE = """
+[dem]
+[dem.packing]
+region = { shape = "box", lo = [0.0, 0.0, 0.0], hi = [0.03, 0.03, 0.015] }
+radius = 1.5e-3
+seed = 2
+
+[impactor]
+radius = 0.006
+density = 7800.0
+position = [0.015, 0.015, 0.0212]
+velocity = [0.0, 0.0, -20.0]
+
+[[supports]]
+name = "base"
+region = { shape = "box", lo = [-1.0, -1.0, -1.0], hi = [1.0, 1.0, 0.002] }
+fixed = ["x", "y", "z"]
+
+[output]
+frames = 3
+
+[run]
+duration = 1.5e-4
+checkpoint_every = 300
+"""
 #: the arrays whose values come from the history's energies (a sum over the ranks, to round-off)
 ROUND_OFF = {"dem/energy_watch"}
 
@@ -103,6 +130,22 @@ def test_a_checkpoint_restarts_on_another_number_of_ranks(runs, tmp_path):
         femdem(ranks, "run", str(folder / "case.toml"), "--out", str(rest), "--quiet", "--restart",
                str(half[start] / "checkpoint.npz"), tmp=tmp)
         same_checkpoints(out[1] / "checkpoint.npz", rest / "checkpoint.npz")
+
+
+@needs_mpi
+def test_an_impact_on_three_ranks_is_one_process_s(tmp_path):
+    (tmp_path / "case.toml").write_text(IMPACT_CASE)
+    out = {}
+    for ranks in (1, 3):
+        out[ranks] = tmp_path / f"r{ranks}"
+        femdem(ranks, "run", str(tmp_path / "case.toml"), "--out", str(out[ranks]), "--quiet", tmp=tmp_path)
+    same_checkpoints(out[1] / "checkpoint.npz", out[3] / "checkpoint.npz")
+    s1, s3 = (json.loads((out[r] / "summary.json").read_text())["dem"] for r in (1, 3))
+    assert s3["impactor"] == s1["impactor"] and s1["impactor"]["max_contact_force"] > 0
+    assert s1["impactor"]["velocity"][2] > -20.0 and s3["broken_links"] == s1["broken_links"] > 0
+    h1, h3 = read_history(out[1] / "history.csv"), read_history(out[3] / "history.csv")
+    for k in ("impactor_z", "impactor_vz", "impactor_force_z", "impactor_contacts"):
+        np.testing.assert_array_equal(h1[k], h3[k], err_msg=k)
 
 
 @needs_mpi

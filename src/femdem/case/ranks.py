@@ -3,7 +3,8 @@
 
 Every rank reads the case and the packing and builds its share; the state is the one-process run's bit for bit,
 and a checkpoint of either restarts on any number of ranks (`femdem.solver.distributed_part`). Not on several ranks
-yet (#21): FE and coupled regions, the impactor, reinforcement, monitors; such a case is refused in one line.
+yet (#21): FE and coupled regions, reinforcement, monitors; such a case is refused in one line. An impactor is
+(its force on the spheres per rank, its reaction summed in one process's order).
 """
 
 from __future__ import annotations
@@ -13,7 +14,9 @@ import numpy as np
 from femdem.case.inputs import (
     Built,
     _check_dt,
+    _check_impactor_start,
     _held_sets,
+    _impactor,
     dem_packing_or_checkpoint,
     dem_params,
     dem_surface,
@@ -31,7 +34,6 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
 
     case, dem = loaded.case, loaded.case.dem
     missing = [name for name, there in (("[fem]", case.fem is not None), ("[coupling]", case.coupling is not None),
-                                        ("[impactor]", case.impactor is not None),
                                         ("[reinforcement]", case.reinforcement is not None),
                                         ("[[output.monitors]]", bool(case.output.monitors))) if there]
     if dem is None or missing:
@@ -48,6 +50,11 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
                               particle_v=v0)
     except InputError as exc:
         raise InputError(f"{loaded.path}: {exc}") from None
+    drv = _impactor(loaded, params)
+    if drv is not None:
+        dist.dt_critical = min(dist.dt_critical, drv.imp.stable_step(dist.particle_radius, dist.particle_mass))
+        if checkpoint is None:
+            _check_impactor_start(loaded, drv, x, r)
     dist.set_dt(_check_dt(loaded, dist.dt_critical))
     g = np.asarray(case.run.gravity, float)
     if np.any(g):
@@ -56,6 +63,9 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
     supports = _held_sets(loaded, "dem", x, "sphere")
     part = DistributedDEMPart(dist, supports, volume=volume, energy_growth=case.run.energy_growth,
                               particles=case.output.particles, links=case.output.links, particle_id=ids)
+    part.impactor = drv
+    if drv is not None:
+        part.watch.floor = drv.imp.kinetic_energy()
     if checkpoint is not None:
         part.restore(checkpoint)
         if float(checkpoint["dem/dt"]) != dist.dt:

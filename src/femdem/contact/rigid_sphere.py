@@ -90,6 +90,20 @@ def impactor_forces(X, V, R, law, kd, e_star, mu, shear_ratio, x, v, omega, radi
     return count
 
 
+@njit(cache=True)
+def impactor_touches(X, R, x, radius):
+    """(n,) bool: the spheres `impactor_forces` finds in contact (the same expression, so the same bits)."""
+    n = x.shape[0]
+    out = np.zeros(n, np.bool_)
+    for j in range(n):
+        d0 = x[j, 0] - X[0]
+        d1 = x[j, 1] - X[1]
+        d2 = x[j, 2] - X[2]
+        dist = np.sqrt(d0 * d0 + d1 * d1 + d2 * d2)
+        out[j] = R + radius[j] - dist > 0.0
+    return out
+
+
 @dataclass(eq=False)
 class RigidSphereImpactor:
     """A rigid sphere of mass `mass` [kg] and radius `radius` [m] at `position` [m] moving at `velocity` [m/s].

@@ -33,7 +33,7 @@ import time
 
 import numpy as np
 
-from femdem.dem.contacts import ContactSet
+from femdem.dem.contacts import ContactSet, max_displacement_sq
 from femdem.dem.laws.hentz import INTACT, HentzParams
 from femdem.dem.links import create_links, link_csr
 from femdem.dem.model import DEMModel, DEMState, link_section, rolling_stiffness
@@ -323,18 +323,33 @@ class DistributedDEM:
             raise InputError(f"run.dt = {dt:g} s: must be <= the stable limit {self.dt_critical:.4g} s")
         self.dt = self.solver.dt = float(dt)
 
-    def step(self, between=None) -> None:
+    def step(self, between=None, add_forces=None) -> None:
         """One step of the whole model (every rank calls it); ``between(solver)``, if given, runs after the
-        interaction forces at t and before the advance (where the run loop takes the elastic energy)."""
+        interaction forces at t and before the advance (where the run loop takes the elastic energy).
+
+        ``add_forces(solver)``, if given, adds forces (an impactor's) to ``solver.force`` and ``solver.torque``
+        after the interactions: the step then runs the force sum and the leapfrog as two passes, as
+        `femdem.solver.parts.DEMPart` does (the fused pass has no place for them), with the same numbers."""
         sv = self.solver
-        sv._step_interactions()
-        if between is not None:
-            between(sv)
-        sv._step_particles()
+        if add_forces is None:
+            sv._step_interactions()
+            if between is not None:
+                between(sv)
+            sv._step_particles()
+        else:
+            sv.compute_forces()
+            add_forces(sv)
+            if between is not None:
+                between(sv)
+            sv.advance()
         self.time, self.step_count = sv.state.time, sv.state.step
         self._exchange_ghosts()
         if self.detect_contacts:
-            disp = float(sv._disp_sq[self._own].max(initial=0.0))
+            own = self._own
+            if add_forces is None:
+                disp = float(sv._disp_sq[own].max(initial=0.0))
+            else:
+                disp = max_displacement_sq(sv.state.particle_x[own], sv.contacts.x_build[own])
             if self._max(disp) >= self.skin_abs**2:
                 self.rebuilds += 1
                 self._localize()

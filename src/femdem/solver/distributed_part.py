@@ -34,6 +34,7 @@ class DistributedDEMPart(DEMPart):
         self._fields(supports, volume, energy_growth, particles, links)
         self.particle_id = particle_id
         self.root = dist.rank == 0
+        self._impactor_fs = None          # (n, 3) the impactor's tangential history per sphere (rows of this rank)
         for s in supports:
             for c in (*s.fixed, *s.driven):
                 dist.fixed_all[s.ids, c] = True
@@ -78,13 +79,40 @@ class DistributedDEMPart(DEMPart):
                 taken["elastic"] = self._elastic(sv)
 
         rebuilds = d.rebuilds
-        d.step(between)
+        d.step(between, None if self.impactor is None else self._impactor_forces)
+        if self.impactor is not None:
+            self.impactor.advance(d.dt)
         if d.rebuilds != rebuilds:           # new local numbering: the supports' rows again
             self._push_supports()
         if record:
             kin = self._kinetic()
             self._energy = (kin, taken["elastic"])
             self._reactions(taken["v_old"])
+
+    def _impactor_forces(self, sv) -> None:
+        """The impactor's contact forces on this rank's spheres, and their sum on the impactor in one process's
+        order (the spheres in contact on every rank, gathered by global number: a sequential sum, as the
+        one-process kernel makes it)."""
+        from femdem.contact.rigid_sphere import impactor_forces, impactor_touches
+
+        d = self.dist
+        imp, c = self.impactor.imp, self.impactor.imp.contact
+        if self._impactor_fs is None:
+            self._impactor_fs = np.zeros((d.n, 3))
+        s, local, own = sv.state, d.local_ids, d.own
+        nl = len(local)
+        fs = self._impactor_fs[local]
+        f, t, reaction = np.zeros((nl, 3)), np.zeros((nl, 3)), np.zeros(3)
+        impactor_forces(imp.position, imp.velocity, imp.radius, c.law_code, c.young_de * np.pi, c.effective_modulus,
+                        c.friction, c.shear_ratio, s.particle_x, s.particle_v, s.particle_omega,
+                        sv.model.particle_radius, sv.dt, fs, f, t, reaction)
+        touch = own[impactor_touches(imp.position, imp.radius, s.particle_x[own], sv.model.particle_radius[own])]
+        sv.force[touch] += f[touch]
+        sv.torque[touch] += t[touch]
+        self._impactor_fs[local[own]] = fs[own]
+        forces = np.concatenate(d.comm.allgather(f[touch]))
+        imp.force = _sequential_reaction(forces) + imp.mass * imp.gravity
+        imp.contacts = len(forces)
 
     def _elastic(self, sv) -> float:
         d = self.dist
@@ -158,6 +186,8 @@ class DistributedDEMPart(DEMPart):
                 axis = "xyz"[c]
                 row[f"{sup.name}_dem_force_{axis}"] = self._reaction.get((sup.name, c), 0.0)
                 row[f"{sup.name}_dem_disp_{axis}"] = float(next(total)) / len(sup.ids) if len(sup.ids) else 0.0
+        if self.impactor is not None:
+            row.update(self.impactor.history())
         return row
 
     def check(self, step: int, watch: bool = True) -> None:
@@ -194,7 +224,8 @@ class DistributedDEMPart(DEMPart):
         return {"n_particles": d.n, "n_links": n_links, "mean_coordination": 2.0 * n_links / max(d.n, 1),
                 "dt_critical": d.dt_critical, "broken_links": broken, "broken_fraction": broken / max(n_links, 1),
                 "max_displacement": d.max(float(disp.max(initial=0.0))), "kinetic_energy": self._kinetic(),
-                "contacts": contacts, "ranks": d.size}
+                "contacts": contacts, "ranks": d.size,
+                **({"impactor": self.impactor.summary()} if self.impactor is not None else {})}
 
     def describe(self) -> str:
         d = self.dist
@@ -227,6 +258,7 @@ class DistributedDEMPart(DEMPart):
         if not self.root:
             return None
         return {"particles": particles, "links": links, "contacts": contacts, "skin": c.skin}
+
 
     def write_frame(self, folder) -> None:
         whole = self._whole()
@@ -264,6 +296,7 @@ class DistributedDEMPart(DEMPart):
         from femdem.dem.links import link_csr
 
         whole = self._whole()
+        fs = None if self._impactor_fs is None else self.dist.gather(self._impactor_fs[self.dist.lo:self.dist.hi])
         if whole is None:
             return {}
         d = self.dist
@@ -284,9 +317,24 @@ class DistributedDEMPart(DEMPart):
         out["dem/model/volume"] = np.asarray(self.volume)
         out["dem/dt"] = np.asarray(d.dt)
         out.update(self.watch.arrays("dem/"))
+        if self.impactor is not None:
+            out.update(self.impactor.state_arrays())
+            out["impactor/fs"] = fs if fs is not None else np.zeros((0, 3))
         return out
 
     def restore(self, arrays: dict) -> None:
         self.dist.restore(arrays)
         self._push_supports()
         self.watch.restore(arrays, "dem/")
+        if self.impactor is not None:
+            self.impactor.restore(arrays)
+            fs = arrays["impactor/fs"]
+            self._impactor_fs = np.array(fs, np.float64) if len(fs) else None
+
+
+def _sequential_reaction(forces: np.ndarray) -> np.ndarray:
+    """-(f_1 + f_2 + ...) summed one after the other, as `impactor_forces` sums the reaction."""
+    out = np.zeros(3)
+    for f in forces:
+        out -= f
+    return out
