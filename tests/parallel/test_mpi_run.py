@@ -41,6 +41,10 @@ name = "base"
 region = { shape = "box", lo = [-1.0, -1.0, -1.0], hi = [1.0, 1.0, 0.002] }
 fixed = ["x", "y", "z"]
 
+[[output.monitors]]
+name = "back"
+point = [0.015, 0.015, 0.004]
+
 [output]
 frames = 3
 
@@ -144,7 +148,8 @@ def test_an_impact_on_three_ranks_is_one_process_s(tmp_path):
     assert s3["impactor"] == s1["impactor"] and s1["impactor"]["max_contact_force"] > 0
     assert s1["impactor"]["velocity"][2] > -20.0 and s3["broken_links"] == s1["broken_links"] > 0
     h1, h3 = read_history(out[1] / "history.csv"), read_history(out[3] / "history.csv")
-    for k in ("impactor_z", "impactor_vz", "impactor_force_z", "impactor_contacts"):
+    assert h1["back_disp_z"].min() < 0                      # the monitor under the impact moved down
+    for k in ("impactor_z", "impactor_vz", "impactor_force_z", "impactor_contacts", "back_disp_z", "back_disp_x"):
         np.testing.assert_array_equal(h1[k], h3[k], err_msg=k)
 
 

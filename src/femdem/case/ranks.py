@@ -3,7 +3,7 @@
 
 Every rank reads the case and the packing and builds its share; the state is the one-process run's bit for bit,
 and a checkpoint of either restarts on any number of ranks (`femdem.solver.distributed_part`). Not on several ranks
-yet (#21): FE and coupled regions, reinforcement, monitors; such a case is refused in one line. An impactor is
+yet (#21): FE and coupled regions, reinforcement; such a case is refused in one line. An impactor is
 (its force on the spheres per rank, its reaction summed in one process's order).
 """
 
@@ -17,6 +17,7 @@ from femdem.case.inputs import (
     _check_impactor_start,
     _held_sets,
     _impactor,
+    _monitors,
     dem_packing_or_checkpoint,
     dem_params,
     dem_surface,
@@ -34,8 +35,7 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
 
     case, dem = loaded.case, loaded.case.dem
     missing = [name for name, there in (("[fem]", case.fem is not None), ("[coupling]", case.coupling is not None),
-                                        ("[reinforcement]", case.reinforcement is not None),
-                                        ("[[output.monitors]]", bool(case.output.monitors))) if there]
+                                        ("[reinforcement]", case.reinforcement is not None)) if there]
     if dem is None or missing:
         what = ", ".join(missing) if missing else "no [dem]"
         raise InputError(f"{loaded.path}: on several MPI ranks femdem runs DEM-only cases today ({what} in this "
@@ -64,6 +64,7 @@ def build_on_ranks(loaded: LoadedCase, checkpoint, comm) -> Built:
     part = DistributedDEMPart(dist, supports, volume=volume, energy_growth=case.run.energy_growth,
                               particles=case.output.particles, links=case.output.links, particle_id=ids)
     part.impactor = drv
+    part.monitors = _monitors(loaded, particle_x0=x, particle_radius=r)
     if drv is not None:
         part.watch.floor = drv.imp.kinetic_energy()
     if checkpoint is not None:

@@ -186,8 +186,23 @@ class DistributedDEMPart(DEMPart):
                 axis = "xyz"[c]
                 row[f"{sup.name}_dem_force_{axis}"] = self._reaction.get((sup.name, c), 0.0)
                 row[f"{sup.name}_dem_disp_{axis}"] = float(next(total)) / len(sup.ids) if len(sup.ids) else 0.0
+        if self.monitors is not None:
+            row.update(self._monitor_history())
         if self.impactor is not None:
             row.update(self.impactor.history())
+        return row
+
+    def _monitor_history(self) -> dict:
+        """The monitored points' mean displacement: each monitor's spheres gathered in their order from every rank,
+        then averaged as one process averages them (the same bits)."""
+        d = self.dist
+        s = d.solver.state
+        row = {}
+        for name, ids in self.monitors.de:
+            mine = self._mine(ids)
+            local = s.particle_x[d.own[mine - d.lo]] - d.particle_x0[mine]
+            disp = np.concatenate(d.comm.allgather(local)).mean(axis=0)
+            row.update({f"{name}_disp_{a}": float(disp[i]) for i, a in enumerate("xyz")})
         return row
 
     def check(self, step: int, watch: bool = True) -> None:
