@@ -156,6 +156,8 @@ class DistributedDEM:
                            "link_normal": np.ascontiguousarray(d / np.linalg.norm(d, axis=1)[:, None])
                            if m else np.zeros((0, 3)),
                            "link_mr": np.zeros((len(self.link_kr), 3))}
+        # sorted by first sphere: the links of a lower rank's first sphere, then this rank's, in one block
+        self._first = slice(int(np.searchsorted(pairs[:, 0], self.lo)), len(pairs))
         partners = np.unique(pairs.ravel())
         self.partners = partners[(partners < self.lo) | (partners >= self.hi)]
         self._partner_requests()
@@ -261,7 +263,8 @@ class DistributedDEM:
         if not first:
             self.ghosts_in += int(np.count_nonzero(~np.isin(ghosts, self.local_ids)))
         self.local_ids = local
-        self._own = np.searchsorted(local, ids_own)
+        start = int(np.searchsorted(local, self.lo))      # the ghosts below the range come first
+        self._own = slice(start, start + len(ids_own))    # then the owned spheres, in one block
         # ghost rows in the order they arrive (rank by rank)
         self._ghost_rows = np.searchsorted(local, ghosts)
         rows = self._alltoallv_rows(self._pack_send(own_rows), self._send_counts, self._recv_counts)
@@ -370,14 +373,24 @@ class DistributedDEM:
 
     # --- reductions and gathers (every rank calls them) ---------------------------------------------------
     @property
-    def own(self) -> np.ndarray:
-        """Local rows of the owned spheres (global ids lo .. hi - 1, in order)."""
+    def own(self) -> slice:
+        """Local rows of the owned spheres (global ids lo .. hi - 1, in order): one block."""
         return self._own
 
+    def own_rows(self, ids: np.ndarray) -> np.ndarray:
+        """Local rows of the owned spheres `ids` (global numbers in lo .. hi - 1)."""
+        return self._own.start + (np.asarray(ids) - self.lo)
+
+    @property
+    def first(self) -> slice:
+        """The held links whose first sphere this rank owns (each link is one rank's so): one block."""
+        return self._first
+
     def first_links(self) -> np.ndarray:
-        """(m_local,) bool: the held links whose first sphere this rank owns (each link is one rank's so)."""
-        a = self.link_pairs[:, 0]
-        return (a >= self.lo) & (a < self.hi)
+        """(m_local,) bool: `first` as a mask."""
+        mask = np.zeros(len(self.link_pairs), np.bool_)
+        mask[self._first] = True
+        return mask
 
     def first_contacts(self) -> np.ndarray:
         """(n_contacts,) bool: the local contacts whose first sphere this rank owns."""

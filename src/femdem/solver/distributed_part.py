@@ -92,32 +92,39 @@ class DistributedDEMPart(DEMPart):
     def _impactor_forces(self, sv) -> None:
         """The impactor's contact forces on this rank's spheres, and their sum on the impactor in one process's
         order (the spheres in contact on every rank, gathered by global number: a sequential sum, as the
-        one-process kernel makes it)."""
+        one-process kernel makes it). The kernel runs on the spheres in contact only; the tangential history of
+        the others is 0, as the one-process kernel leaves it."""
         from femdem.contact.rigid_sphere import impactor_forces, impactor_touches
 
         d = self.dist
         imp, c = self.impactor.imp, self.impactor.imp.contact
         if self._impactor_fs is None:
             self._impactor_fs = np.zeros((d.n, 3))
+            self._touching = np.zeros(0, np.int64)
         s, local, own = sv.state, d.local_ids, d.own
-        nl = len(local)
-        fs = self._impactor_fs[local]
-        f, t, reaction = np.zeros((nl, 3)), np.zeros((nl, 3)), np.zeros(3)
+        radius = sv.model.particle_radius
+        rows = np.flatnonzero(impactor_touches(imp.position, imp.radius, s.particle_x, radius))
+        fs = self._impactor_fs[local[rows]]
+        f, t, reaction = np.zeros((len(rows), 3)), np.zeros((len(rows), 3)), np.zeros(3)
         impactor_forces(imp.position, imp.velocity, imp.radius, c.law_code, c.young_de * np.pi, c.effective_modulus,
-                        c.friction, c.shear_ratio, s.particle_x, s.particle_v, s.particle_omega,
-                        sv.model.particle_radius, sv.dt, fs, f, t, reaction)
-        touch = own[impactor_touches(imp.position, imp.radius, s.particle_x[own], sv.model.particle_radius[own])]
-        sv.force[touch] += f[touch]
-        sv.torque[touch] += t[touch]
-        self._impactor_fs[local[own]] = fs[own]
-        forces = np.concatenate(d.comm.allgather(f[touch]))
+                        c.friction, c.shear_ratio, np.ascontiguousarray(s.particle_x[rows]),
+                        np.ascontiguousarray(s.particle_v[rows]), np.ascontiguousarray(s.particle_omega[rows]),
+                        radius[rows], sv.dt, fs, f, t, reaction)
+        mine = (rows >= own.start) & (rows < own.stop)
+        hit = rows[mine]
+        sv.force[hit] += f[mine]
+        sv.torque[hit] += t[mine]
+        self._impactor_fs[self._touching] = 0.0           # spheres that left the impactor: no history
+        self._touching = local[hit]
+        self._impactor_fs[self._touching] = fs[mine]
+        forces = np.concatenate(d.comm.allgather(f[mine]))
         imp.force = _sequential_reaction(forces) + imp.mass * imp.gravity
         imp.contacts = len(forces)
 
     def _elastic(self, sv) -> float:
         d = self.dist
         m, s = sv.model, sv.state
-        first = d.first_links()
+        first = d.first
         mr = s.link_mr[first] if len(s.link_mr) else s.link_mr
         kr = m.link_kr[first] if len(m.link_kr) else m.link_kr
         local = link_elastic_energy(s.link_state[first], m.link_kn[first], m.link_ks[first], kr, m.link_d0[first],
@@ -143,7 +150,7 @@ class DistributedDEMPart(DEMPart):
         values, keys = [], []
         for s in self.supports:
             ids = self._mine(s.ids)
-            rows = d.own[ids - d.lo]
+            rows = d.own_rows(ids)
             for c in s.components:
                 m = d.particle_mass[ids]
                 r = m * (sv.state.particle_v[rows, c] - v_old_own[ids - d.lo, c]) / sv.dt - sv.force[rows, c]
@@ -159,13 +166,14 @@ class DistributedDEMPart(DEMPart):
     def _counts(self) -> tuple[int, int]:
         d = self.dist
         s, c = d.solver.state, d.solver.contacts
-        broken = np.count_nonzero(s.link_state[d.first_links()])
+        broken = np.count_nonzero(s.link_state[d.first])
         active = np.count_nonzero(np.any(c.force[d.first_contacts()] != 0.0, axis=1)) if c.n else 0
         b, a = d.sum([broken, active])
         return int(b), int(a)
 
     def n_links(self) -> int:
-        return int(self.dist.sum([np.count_nonzero(self.dist.first_links())])[0])
+        f = self.dist.first
+        return int(self.dist.sum([f.stop - f.start])[0])
 
     def history(self) -> dict:
         d = self.dist
@@ -177,7 +185,7 @@ class DistributedDEMPart(DEMPart):
         sums = []
         for sup in self.supports:
             ids = self._mine(sup.ids)
-            rows = d.own[ids - d.lo]
+            rows = d.own_rows(ids)
             for c in sup.components:
                 sums.append(float(np.sum(s.particle_x[rows, c] - d.particle_x0[ids, c])))
         total = iter(d.sum(sums)) if sums else iter(())
@@ -200,7 +208,7 @@ class DistributedDEMPart(DEMPart):
         row = {}
         for name, ids in self.monitors.de:
             mine = self._mine(ids)
-            local = s.particle_x[d.own[mine - d.lo]] - d.particle_x0[mine]
+            local = s.particle_x[d.own_rows(mine)] - d.particle_x0[mine]
             disp = np.concatenate(d.comm.allgather(local)).mean(axis=0)
             row.update({f"{name}_disp_{a}": float(disp[i]) for i, a in enumerate("xyz")})
         return row
@@ -256,11 +264,11 @@ class DistributedDEMPart(DEMPart):
         d = self.dist
         sv = d.solver
         s, own = sv.state, d.own
-        first = d.first_links()
+        first, m_local = d.first, len(d.link_pairs)
         rows = np.hstack([s.particle_x[own], s.particle_v[own], s.particle_omega[own], s.particle_theta[own],
                           sv.force[own], sv.torque[own]])
         particles = d.gather(rows)
-        links = {k: d.gather(v[first] if len(v) == len(first) else np.zeros((0, 3)))
+        links = {k: d.gather(v[first] if len(v) == m_local else np.zeros((0, 3)))
                  for k, v in (("pairs", d.link_pairs), *((k, s.__dict__[k]) for k in d.link_state))}
         links["force"] = d.gather(sv.link_force[first])
         links["kn"] = d.gather(d.link_kn[first])
@@ -345,6 +353,10 @@ class DistributedDEMPart(DEMPart):
             self.impactor.restore(arrays)
             fs = arrays["impactor/fs"]
             self._impactor_fs = np.array(fs, np.float64) if len(fs) else None
+            if self._impactor_fs is not None:
+                d = self.dist
+                mine = self._impactor_fs[d.lo:d.hi]
+                self._touching = d.lo + np.flatnonzero(np.any(mine != 0.0, axis=1))
 
 
 def _sequential_reaction(forces: np.ndarray) -> np.ndarray:
