@@ -36,6 +36,19 @@ def test_slab_summary(slab):
         assert (out / f).is_file(), f
 
 
+def test_the_study_s_cases_name_its_packing_where_it_is(slab, tmp_path):
+    """The resolved case of each model names the study's packing.txt in the study's folder (not the temporary
+    folder it was written in), so it reruns as it is."""
+    import tomllib
+
+    out, _ = slab
+    for kind in ("coupled", "dem"):
+        case = tomllib.loads((out / kind / "case.toml").read_text())
+        assert Path(case["dem"]["packing"]["file"]) == (out / "packing.txt").resolve(), kind
+    assert main(["run", str(out / "dem" / "case.toml"), "--out", str(tmp_path / "again"), "--quiet",
+                 "--set", "run.duration=2e-6"]) == 0
+
+
 def test_slab_coupled_fe_output(slab):
     out, _ = slab
     from test_run_files import last_frame

@@ -92,11 +92,28 @@ def atomic_output_dir(target: str | os.PathLike) -> Iterator[Path]:
     tmp = new_tmp_dir(target)
     try:
         yield tmp
+        repoint(tmp, target)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
         remove_empty(made)
         raise
     replace_dir(tmp, target)
+
+
+#: the files of a finished folder that may name files inside it by absolute path (a study's runs: their resolved
+#: case names the study's packing.txt)
+REPOINTED = ("case.toml", "summary.json")
+
+
+def repoint(tmp: Path, target: Path) -> None:
+    """Rewrite the absolute paths into `tmp` that the folder's `REPOINTED` files hold as paths into `target`, where
+    the folder is about to move (so that a study's `dem/case.toml` reruns from the study's folder)."""
+    old, new = str(Path(tmp).resolve()), str(Path(target).resolve())
+    for path in Path(tmp).rglob("*"):
+        if path.name in REPOINTED and path.is_file():
+            text = path.read_text()
+            if old in text:
+                path.write_text(text.replace(old + os.sep, new + os.sep).replace(old + '"', new + '"'))
 
 
 def replace_dir(tmp: Path, target: Path) -> None:
