@@ -22,7 +22,8 @@ from case_texts import COUPLED_CASE, DEM_CASE  # noqa: E402
 
 CLI = "import sys; from femdem.cli import main; sys.exit(main())"
 
-# a steel ball at 20 m/s on a DEM block held at its base (the impactor's reaction sums the spheres of all ranks)
+# a steel ball at 20 m/s on a DEM block held at its base, under gravity (the impactor's reaction sums the spheres
+# of all ranks; the weights are external forces of every rank's spheres)
 IMPACT_CASE = """
 [dem]
 [dem.packing]
@@ -51,6 +52,7 @@ frames = 3
 [run]
 duration = 1.5e-4
 checkpoint_every = 300
+gravity = [0.0, 0.0, -9.81]
 """
 #: the arrays whose values come from the history's energies (a sum over the ranks, to round-off)
 ROUND_OFF = {"dem/energy_watch"}
