@@ -273,8 +273,7 @@ def run_ranks(args, comm, x, r, perm, contacts: bool, compile_s: float) -> dict 
         batches.append(time.perf_counter() - t0)
         comm_s.append(dist.comm_seconds - c0)
         sent.append(dist.bytes_sent - b0)
-    n_links = comm.allreduce(int(np.count_nonzero((dist.link_pairs[:, 0] >= dist.lo)
-                                                  & (dist.link_pairs[:, 0] < dist.hi))))
+    n_links = comm.allreduce(dist.n_first)
     mine = {"owned": dist.hi - dist.lo, "held": len(dist.local_ids), "links_held": len(dist.link_pairs),
             "bytes_sent_per_step": float(np.median(sent)) / args.steps,
             "comm_seconds_per_step": float(np.median(comm_s)) / args.steps}

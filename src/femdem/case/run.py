@@ -375,15 +375,12 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         logf.close()
         logf = None
         _replace(tmp, out)
-        if private is not None:
-            shutil.rmtree(private, ignore_errors=True)
         return summary
     except SimulationError as exc:
         if logf:
             logf(f"FAILED: {exc}")
         _close(history, logf)
-        if private is not None:
-            shutil.rmtree(private, ignore_errors=True)
+        if private is not None:          # another rank's: rank 0 keeps the partial folder
             raise
         failed = _keep(tmp, out, "failed")
         raise SimulationError(f"{exc}; partial results and the last checkpoint (step {_ckpt_step(failed)}) in "
@@ -391,7 +388,6 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
     except RunInterrupted as exc:
         _close(history, logf)
         if private is not None:
-            shutil.rmtree(private, ignore_errors=True)
             raise
         kept = _keep(tmp, out, "interrupted")
         raise RunInterrupted(f"{exc}; checkpoint {kept / CHECKPOINT} (continue with --restart "
@@ -400,12 +396,12 @@ def run_case(loaded: LoadedCase, out: str | os.PathLike, *, restart: str | os.Pa
         _close(history, logf)
         shutil.rmtree(tmp, ignore_errors=True)
         remove_empty(made)
-        if private is not None:
-            shutil.rmtree(private, ignore_errors=True)
         raise
     finally:
         if old_handler is not None:
             signal.signal(signal.SIGINT, old_handler)
+        if private is not None:          # the folder of another rank than 0, whatever happened
+            shutil.rmtree(private, ignore_errors=True)
 
 
 def _any(comm, flags: list) -> bool:

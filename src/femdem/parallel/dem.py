@@ -222,7 +222,8 @@ class DistributedDEM:
         self.comm_seconds += time.perf_counter() - t0
         return recv
 
-    def _max(self, value: float) -> float:
+    def max(self, value: float) -> float:
+        """The largest `value` over the ranks (exact)."""
         t0 = time.perf_counter()
         out = np.zeros(1)
         self.comm.Allreduce(np.array([value]), out, op=_mpi().MAX)
@@ -353,7 +354,7 @@ class DistributedDEM:
                 disp = float(sv._disp_sq[own].max(initial=0.0))
             else:
                 disp = max_displacement_sq(sv.state.particle_x[own], sv.contacts.x_build[own])
-            if self._max(disp) >= self.skin_abs**2:
+            if self.max(disp) >= self.skin_abs**2:
                 self.rebuilds += 1
                 self._localize()
 
@@ -363,10 +364,7 @@ class DistributedDEM:
 
     def _exchange_ghosts(self) -> None:
         s = self.solver.state
-        own = self._own
-        send = self._pack_send({"x": s.particle_x[own], "v": s.particle_v[own], "omega": s.particle_omega[own],
-                                "theta": s.particle_theta[own]})
-        rows = self._alltoallv_rows(send, self._send_counts, self._recv_counts)
+        rows = self._alltoallv_rows(self._pack_send(self._owned_rows()), self._send_counts, self._recv_counts)
         g = self._ghost_rows
         s.particle_x[g], s.particle_v[g] = rows[:, 0:3], rows[:, 3:6]
         s.particle_omega[g], s.particle_theta[g] = rows[:, 6:9], rows[:, 9:12]
@@ -386,17 +384,15 @@ class DistributedDEM:
         """The held links whose first sphere this rank owns (each link is one rank's so): one block."""
         return self._first
 
-    def first_links(self) -> np.ndarray:
-        """(m_local,) bool: `first` as a mask."""
-        mask = np.zeros(len(self.link_pairs), np.bool_)
-        mask[self._first] = True
-        return mask
+    @property
+    def n_first(self) -> int:
+        """The number of links whose first sphere this rank owns."""
+        return self._first.stop - self._first.start
 
     def first_contacts(self) -> np.ndarray:
-        """(n_contacts,) bool: the local contacts whose first sphere this rank owns."""
-        c = self.solver.contacts
-        a = self.local_ids[c.pairs[:, 0]] if c.n else np.zeros(0, np.int64)
-        return (a >= self.lo) & (a < self.hi)
+        """(n_contacts,) bool: the local contacts whose first sphere this rank owns (its row in the owned block)."""
+        a = self.solver.contacts.pairs[:, 0]
+        return (a >= self._own.start) & (a < self._own.stop)
 
     def sum(self, values) -> np.ndarray:
         """Element-wise sum over the ranks (to round-off: the order of the ranks' partial sums)."""
@@ -406,9 +402,6 @@ class DistributedDEM:
         self.comm.Allreduce(v, out)
         self.comm_seconds += time.perf_counter() - t0
         return out
-
-    def max(self, value: float) -> float:
-        return self._max(value)
 
     def gather(self, local, root: int = 0):
         """The ranks' `local` arrays stacked in rank order on `root` (None elsewhere): owned spheres' rows give the
@@ -420,14 +413,14 @@ class DistributedDEM:
         """(m_local,) the number of each held link in one process's link order (sorted by first, then second
         sphere): the first-sphere links of the ranks before this one come first; a link whose first sphere is
         another rank's gets its number from that rank."""
-        first = self.first_links()
-        before = self.comm.exscan(int(np.count_nonzero(first))) or 0
-        out = np.empty(len(first), np.int64)
-        out[first] = before + np.arange(np.count_nonzero(first))
+        first = self._first
+        before = self.comm.exscan(self.n_first) or 0
+        out = np.empty(len(self.link_pairs), np.int64)
+        out[first] = before + np.arange(self.n_first)
         n = self.n
         keys = self.link_pairs[:, 0] * n + self.link_pairs[:, 1]
         mine = keys[first]
-        other = np.flatnonzero(~first)
+        other = np.arange(first.start)            # the links of a lower rank's first sphere come before
         owner = np.searchsorted(self.cuts, self.link_pairs[other, 0], side="right") - 1
         asked = self._alltoallv_ids([keys[other][owner == k] for k in range(self.size)])
         answers = [before + np.searchsorted(mine, q) for q in asked]
@@ -444,7 +437,7 @@ class DistributedDEM:
         self._own_rows = {"x": st["particle_x"][own].copy(), "v": st["particle_v"][own].copy(),
                           "omega": st["particle_omega"][own].copy(), "theta": st["particle_theta"][own].copy()}
         rows = self.link_numbers()
-        n_links = int(self.sum([np.count_nonzero(self.first_links())])[0])
+        n_links = int(self.sum([self.n_first])[0])
         for k in self.link_state:
             whole = st[k]
             if len(whole) and len(whole) != n_links:
@@ -464,12 +457,11 @@ class DistributedDEM:
         first sphere each rank owns)."""
         s, own = self.solver.state, self._own
         rows = np.hstack([s.particle_x[own], s.particle_v[own], s.particle_omega[own], s.particle_theta[own]])
-        first = (self.link_pairs[:, 0] >= self.lo) & (self.link_pairs[:, 0] < self.hi)
+        first, m = self._first, len(self.link_pairs)
         links = {"link_pairs": self.link_pairs[first]}
         for k, v in self.link_state.items():
-            links[k] = v[first] if len(v) == len(first) else v
-        c = self.solver.contacts
-        n_contacts = int(np.count_nonzero(np.isin(self.local_ids[c.pairs[:, 0]], np.arange(self.lo, self.hi))))
+            links[k] = v[first] if len(v) == m else v
+        n_contacts = int(np.count_nonzero(self.first_contacts()))
         got = self.comm.gather((rows, links, n_contacts), root=root)
         if self.rank != root:
             return None

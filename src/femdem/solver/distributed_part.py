@@ -78,12 +78,10 @@ class DistributedDEMPart(DEMPart):
                 taken["v_old"] = sv.state.particle_v[d.own].copy()
                 taken["elastic"] = self._elastic(sv)
 
-        rebuilds = d.rebuilds
+        # a Verlet rebuild's new local arrays copy the supports (fixed_all, v_fixed_all) themselves
         d.step(between, None if self.impactor is None else self._impactor_forces)
         if self.impactor is not None:
             self.impactor.advance(d.dt)
-        if d.rebuilds != rebuilds:           # new local numbering: the supports' rows again
-            self._push_supports()
         if record:
             kin = self._kinetic()
             self._energy = (kin, taken["elastic"])
@@ -172,8 +170,7 @@ class DistributedDEMPart(DEMPart):
         return int(b), int(a)
 
     def n_links(self) -> int:
-        f = self.dist.first
-        return int(self.dist.sum([f.stop - f.start])[0])
+        return int(self.dist.sum([self.dist.n_first])[0])
 
     def history(self) -> dict:
         d = self.dist
@@ -259,52 +256,50 @@ class DistributedDEMPart(DEMPart):
                 f"{min(held)}-{max(held)} a rank)")
 
     # --- output (gathered on rank 0) -------------------------------------------------------------------------
-    def _whole(self) -> dict | None:
-        """The whole model's spheres and first-sphere links on rank 0 (None elsewhere)."""
+    def _whole(self, link_forces: bool = False, contacts: bool = False) -> dict | None:
+        """The whole model's state on rank 0 (`DistributedDEM.gather_state`; None elsewhere), with the links'
+        forces, stiffness and strength for a frame, the contact set for a checkpoint."""
         d = self.dist
         sv = d.solver
-        s, own = sv.state, d.own
-        first, m_local = d.first, len(d.link_pairs)
-        rows = np.hstack([s.particle_x[own], s.particle_v[own], s.particle_omega[own], s.particle_theta[own],
-                          sv.force[own], sv.torque[own]])
-        particles = d.gather(rows)
-        links = {k: d.gather(v[first] if len(v) == m_local else np.zeros((0, 3)))
-                 for k, v in (("pairs", d.link_pairs), *((k, s.__dict__[k]) for k in d.link_state))}
-        links["force"] = d.gather(sv.link_force[first])
-        links["kn"] = d.gather(d.link_kn[first])
-        links["fn_max"] = d.gather(d.link_fn_max[first])
-        c = sv.contacts
-        cf = d.first_contacts()
-        contacts = {k: d.gather(getattr(c, k)[cf]) for k in CONTACT_ROWS}
-        contacts["pairs"] = d.gather(d.local_ids[c.pairs[cf]] if c.n else np.zeros((0, 2), np.int64))
-        contacts["x_build"] = d.gather(c.x_build[own])
-        if not self.root:
+        whole = d.gather_state()
+        first = d.first
+        extra = {}
+        if link_forces:
+            extra = {"force": d.gather(sv.link_force[first]), "kn": d.gather(d.link_kn[first]),
+                     "fn_max": d.gather(d.link_fn_max[first])}
+        if contacts:
+            c = sv.contacts
+            cf = d.first_contacts()
+            rows = {k: d.gather(getattr(c, k)[cf]) for k in CONTACT_ROWS}
+            rows["pairs"] = d.gather(d.local_ids[c.pairs[cf]] if c.n else np.zeros((0, 2), np.int64))
+            rows["x_build"] = d.gather(c.x_build[d.own])
+            extra["contacts"], extra["skin"] = rows, c.skin
+        if whole is None:
             return None
-        return {"particles": particles, "links": links, "contacts": contacts, "skin": c.skin}
-
+        whole.update(extra)
+        return whole
 
     def write_frame(self, folder) -> None:
-        whole = self._whole()
-        if whole is None:
+        w = self._whole(link_forces=self._want["links"])
+        if w is None:
             return
         d = self.dist
-        p, lk = whole["particles"], whole["links"]
-        x = np.ascontiguousarray(p[:, 0:3])
-        pairs = lk["pairs"].astype(np.int64).reshape(-1, 2)
-        broken = (lk["link_state"] != 0).astype(np.float64)
-        damage = particle_damage(pairs, lk["link_state"], d.n)
+        x = np.ascontiguousarray(w["particle_x"])
+        pairs = w["link_pairs"].astype(np.int64).reshape(-1, 2)
+        broken = (w["link_state"] != 0).astype(np.float64)
+        damage = particle_damage(pairs, w["link_state"], d.n)
         if self._want["particles"]:
             series = self._get_series(folder, "particles")
             series.add(d.time, x, point_data={
-                "id": self.ids(), "radius": d.particle_radius, "velocity": p[:, 3:6],
-                "displacement": x - d.particle_x0, "rotation": p[:, 9:12], "damage": damage,
+                "id": self.ids(), "radius": d.particle_radius, "velocity": w["particle_v"],
+                "displacement": x - d.particle_x0, "rotation": w["particle_theta"], "damage": damage,
                 "alpha": np.zeros(d.n)})
             series.close()
         if self._want["links"]:
             series = self._get_series(folder, "links")
-            force = lk["force"]
-            fn = np.einsum("ij,ij->i", force, lk["link_normal"])
-            dmg = link_damage(lk["fn_max"], lk["kn"], lk["link_kappa"], lk["link_state"], d.params.softening)
+            force = w["force"]
+            fn = np.einsum("ij,ij->i", force, w["link_normal"])
+            dmg = link_damage(w["fn_max"], w["kn"], w["link_kappa"], w["link_state"], d.params.softening)
             series.add(d.time, x, cells=[("line", pairs)],
                        cell_data={"force": [force], "normal_force": [fn], "damage": [dmg], "broken": [broken]})
             series.close()
@@ -318,17 +313,16 @@ class DistributedDEMPart(DEMPart):
         """One process's checkpoint arrays on rank 0 (empty elsewhere)."""
         from femdem.dem.links import link_csr
 
-        whole = self._whole()
+        whole = self._whole(contacts=True)
         fs = None if self._impactor_fs is None else self.dist.gather(self._impactor_fs[self.dist.lo:self.dist.hi])
         if whole is None:
             return {}
         d = self.dist
-        p, lk, c = whole["particles"], whole["links"], whole["contacts"]
-        out = {"dem/state/particle_x": p[:, 0:3], "dem/state/particle_v": p[:, 3:6],
-               "dem/state/particle_omega": p[:, 6:9], "dem/state/particle_theta": p[:, 9:12]}
+        out = {f"dem/state/{k}": whole[k] for k in ("particle_x", "particle_v", "particle_omega", "particle_theta")}
         for k in d.link_state:
-            out[f"dem/state/{k}"] = lk[k]
+            out[f"dem/state/{k}"] = whole[k]
         out["dem/state/time"], out["dem/state/step"] = np.asarray(d.time), np.asarray(d.step_count)
+        c = whole["contacts"]
         pairs = c["pairs"].astype(np.int64).reshape(-1, 2)
         start, entry = link_csr(pairs, d.n)
         contacts = dict(c, pairs=pairs, start=start, entry=entry)
@@ -346,8 +340,7 @@ class DistributedDEMPart(DEMPart):
         return out
 
     def restore(self, arrays: dict) -> None:
-        self.dist.restore(arrays)
-        self._push_supports()
+        self.dist.restore(arrays)          # its new local arrays copy the supports' fixed_all, v_fixed_all
         self.watch.restore(arrays, "dem/")
         if self.impactor is not None:
             self.impactor.restore(arrays)
