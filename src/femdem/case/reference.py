@@ -101,6 +101,8 @@ def _builtin_dem(name: str) -> str:
     from femdem.materials.builtin import DEFAULT_DENSITY, DEFAULT_PARAMS
 
     builtin = params_to_dict(DEFAULT_PARAMS, DEFAULT_DENSITY)
+    if name == "moment_limit" and name not in builtin:      # written only when on
+        return "from `params`, else `false` (built-in)"
     if name not in builtin:            # a key the built-in set leaves to another (shear_softening: softening)
         return "from `params`, else as `softening`"
     value = builtin[name]

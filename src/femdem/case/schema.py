@@ -115,6 +115,9 @@ class DEM(Section):
                                      "layer stand for c x their section (1: off; docs/dem-law.md)", ge=1)
     shear_softening: float | None = F(None, doc="zeta_s, the shear branch's ductility: the cohesion is gone at a "
                                       "plastic slip zeta_s C_0 S_int / K_s (default: zeta_s = `softening`)", gt=0)
+    moment_limit: bool | None = F(None, doc="bound the moment transfer by the bond section's bending strength "
+                                  "with its normal force, |M| <= R_min / 4 (F_lim - F_n): no moment at or past the "
+                                  "tensile envelope (docs/dem-law.md)")
     rate_dependence: Literal["off", "mc2010", "mc2010-low"] | None = F(
         None, doc="strengths t and C_0 grow with each link's strain rate as the fib Model Code 2010's dynamic "
                   "increase factors: `mc2010` both branches, `mc2010-low` the power law only (docs/rate.md)")

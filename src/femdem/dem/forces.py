@@ -43,7 +43,7 @@ def _elastic(un, kap, u_el, slip, cmax, rr, fs_max):
 def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c, zeta, slip_ratio,
                        x, v, omega, radius, dt,
                        state, kappa, slip, fs, normal, mr, rate, rate_law,
-                       out_force, out_cross, status):
+                       out_force, out_cross, status, moment_limit=False):
     """Hentz-law forces for every interaction (see `femdem.dem.laws.hentz`).
 
     Parameters (inputs)
@@ -59,6 +59,7 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
     rate (m,) the strain rate of the rate-dependent strength [1/s], followed while the link is elastic and frozen at
     its first inelastic step (`femdem.dem.laws.rate`); empty when the strength is rate independent
     rate_law : scalar int, `femdem.dem.laws.rate.RATE_*` code (used when `rate` is not empty)
+    moment_limit : bool, whether the transferred moment is bounded by the bond section's strength (below)
 
     Outputs: out_force (m, 3) force on a (weighted), out_cross (m, 3), status (1,) int64
     """
@@ -123,6 +124,7 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
         u_el = fmax / kn[l]
         fn = kn[l] * un
         fs_max = cmax + tan_i * max(0.0, -fn)
+        damage = 0.0
         elastic = (state[l] == INTACT) & _elastic(un, kap, u_el, slip[l], cmax, rr, fs_max)
         if rated and state[l] == INTACT:
             # the rate-dependent strength: the link's strain rate |w| / D_init while it is elastic (kappa within the
@@ -191,6 +193,19 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
                 mr[l, 0] = q0 - (q1 * ax2 - q2 * ax1) + kr[l] * dt * (omega[b, 0] - omega[a, 0])
                 mr[l, 1] = q1 - (q2 * ax0 - q0 * ax2) + kr[l] * dt * (omega[b, 1] - omega[a, 1])
                 mr[l, 2] = q2 - (q0 * ax1 - q1 * ax0) + kr[l] * dt * (omega[b, 2] - omega[a, 2])
+                if moment_limit:
+                    # the bond section's bending strength with its normal force: the edge of a circular section
+                    # of radius R_min reaches the tensile strength left, F_lim = F_max undamaged, else the
+                    # envelope (1 - d) K_n kappa, when M R_min / I = F_lim / S - F_n / S, I = S R_min^2 / 4;
+                    # beyond it the moment slips (plastic), as the shear force does at its cap
+                    f_lim = fmax if damage == 0.0 else (1.0 - damage) * kn[l] * kappa[l]
+                    cap = 0.25 * min(ra, rb) * max(0.0, f_lim - fn)
+                    mm = mr[l, 0] * mr[l, 0] + mr[l, 1] * mr[l, 1] + mr[l, 2] * mr[l, 2]
+                    if mm > cap * cap:
+                        scale = cap / np.sqrt(mm)
+                        mr[l, 0] *= scale
+                        mr[l, 1] *= scale
+                        mr[l, 2] *= scale
             else:
                 mr[l, 0] = 0.0
                 mr[l, 1] = 0.0

@@ -84,7 +84,7 @@ class DEMSolver:
                            np.tan(p.friction_angle), np.tan(p.contact_friction_angle), p.softening, p.shear_ductility,
                            self.state.particle_x, self.state.particle_v, self.state.particle_omega,
                            self.model.particle_radius, self.dt, state, kappa, slip, fs, normal, mr, rate,
-                           self._rate_law, out_f, out_c, self._status)
+                           self._rate_law, out_f, out_c, self._status, p.moment_limit)
 
     @property
     def link_force(self) -> np.ndarray:

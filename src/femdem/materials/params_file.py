@@ -15,6 +15,7 @@ Layout (SI units; angles in degrees, as engineers quote them)::
     surface_factor = 1.0             # c of the free-surface layer's links [-] (1: off; femdem.dem.surface)
     rate_dependence = "off"          # "mc2010" or "mc2010-low": strengths grow with the links' strain rate
     shear_softening = 5.0            # zeta_s of the cohesion's softening [-] (absent: zeta_s = zeta)
+    moment_limit = true              # the moment transfer bounded by the bond section's strength (absent: false)
     density = 2400.0                 # concrete density [kg/m^3] (the DE density follows from the packing)
 
     [calibration]                    # informational: targets and achieved values
@@ -35,7 +36,7 @@ DEM_KEYS = {
     "young_de": float, "stiffness_ratio": float, "tensile_strength": float, "cohesion": float,
     "friction_angle_deg": float, "contact_friction_angle_deg": float, "softening": float, "gamma": float,
     "rolling_stiffness": float, "surface_factor": float, "density": float, "rate_dependence": str,
-    "shear_softening": float,
+    "shear_softening": float, "moment_limit": bool,
 }
 REQUIRED = ("young_de", "stiffness_ratio", "tensile_strength", "cohesion")
 
@@ -49,6 +50,7 @@ def params_to_dict(params: HentzParams, density: float) -> dict:
         "softening": params.softening, "gamma": params.gamma, "rolling_stiffness": params.rolling_stiffness,
         "surface_factor": params.surface_factor, "rate_dependence": params.rate_dependence, "density": density,
         **({} if params.shear_softening is None else {"shear_softening": params.shear_softening}),
+        **({"moment_limit": True} if params.moment_limit else {}),
     }
 
 
@@ -61,6 +63,9 @@ def params_from_dict(d: dict, source: str = "params") -> tuple[HentzParams, floa
         if DEM_KEYS[key] is str:
             if not isinstance(value, str):
                 raise InputError(f"{source}: dem.{key} = {value!r}: must be a string")
+        elif DEM_KEYS[key] is bool:
+            if not isinstance(value, bool):
+                raise InputError(f"{source}: dem.{key} = {value!r}: must be true or false")
         elif isinstance(value, bool) or not isinstance(value, (int, float)):
             raise InputError(f"{source}: dem.{key} = {value!r}: must be a number")
     for key in REQUIRED:
@@ -70,8 +75,9 @@ def params_from_dict(d: dict, source: str = "params") -> tuple[HentzParams, floa
     for k in ("softening", "gamma", "rolling_stiffness", "surface_factor", "shear_softening"):
         if k in d:
             kwargs[k] = float(d[k])
-    if "rate_dependence" in d:
-        kwargs["rate_dependence"] = d["rate_dependence"]
+    for k in ("rate_dependence", "moment_limit"):
+        if k in d:
+            kwargs[k] = d[k]
     for k in ("friction_angle", "contact_friction_angle"):
         if f"{k}_deg" in d:
             kwargs[k] = math.radians(float(d[f"{k}_deg"]))

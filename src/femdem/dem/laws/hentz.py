@@ -94,6 +94,11 @@ class HentzParams:
     rate_dependence : str
         ``"off"`` (default: the rate-independent law), ``"mc2010"`` or ``"mc2010-low"``: t and C_0 grow with the
         link's strain rate as the fib Model Code 2010's dynamic increase factors (`femdem.dem.laws.rate`).
+    moment_limit : bool
+        False (default): the moment transfer is elastic up to the link's rupture. True: it is bounded by the bond
+        section's bending strength with the normal force it carries, |M| <= (R_min / 4) max(0, F_lim - F_n)
+        (`femdem.dem.forces.interaction_forces`): a link at its tensile envelope or past it carries no moment, a
+        compressed one up to R_min / 4 times its compression plus its remaining strength.
     """
 
     young_de: float
@@ -108,6 +113,7 @@ class HentzParams:
     surface_factor: float = 1.0
     rate_dependence: str = "off"
     shear_softening: float | None = None
+    moment_limit: bool = False
 
     @property
     def shear_ductility(self) -> float:
