@@ -51,6 +51,7 @@ def test_study_help_lists_its_options():
     (["--fracture-energy", "-5"], "--fracture-energy = -5: must be a fracture energy > 0 [N/m] or 'mc2010'"),
     (["--fracture-energy", "tough"], "--fracture-energy = tough: must be a fracture energy > 0"),
     (["--fracture-energy", "140", "--friction-angle", "auto"], "--fracture-energy with --friction-angle auto"),
+    (["--fracture-energy", "140"], "--fracture-energy: with the moment transfer elastic to rupture"),
 ])
 def test_calibrate_bad_input(tmp_path, capsys, args, message):
     base = {"--young": "34e9", "--poisson": "0.2", "--tensile-strength": "3.2e6", "--compressive-strength": "38e6"}

@@ -13,6 +13,7 @@ from femdem.errors import InputError
 from femdem.materials.builtin import DEFAULT_DENSITY, DEFAULT_PARAMS
 from femdem.materials.criteria import mc2010_fracture_energy
 from femdem.materials.fracture import (
+    RECORDS_PER_PERIOD,
     _Bearings,
     beam_packing,
     bending_test,
@@ -188,3 +189,48 @@ def test_energy_books_close_in_the_elastic_range(beam_model):
     dissipated = res.work + res.initial_kinetic_energy - res.damping_work - res.kinetic_energy - res.elastic_energy
     assert res.damping_work > 0.0
     assert abs(dissipated) < 0.02 * res.work
+
+
+@pytest.fixture(scope="module")
+def load_point_beams():
+    """The quick beam under load-point control to a CMOD of 0.3 mm, with the moment transfer bounded and not."""
+    x, r, lo, hi = beam_packing(DEPTH, WIDTH, RADIUS, 0.3, seed=1)
+    beam = make_beam(x, r, lo, hi)
+    out = {}
+    for limit in (True, False):
+        params = replace(DEFAULT_PARAMS, moment_limit=limit)
+        model = build_model(x, r, params, density=de_density(DEFAULT_DENSITY, r, float(np.prod(hi - lo))))
+        out[limit] = bending_test(model, beam, cmod_rate=0.016, max_cmod=3e-4, control="deflection")
+    return out
+
+
+def test_load_point_control_follows_the_elastic_beam(load_point_beams):
+    """Under load-point control the load rises on the static elastic solve's stiffness (to 3 % up to half the peak),
+    the crosshead's spring (P = K_s k_el (delta* - delta), each step) gives the work, and the energy books close."""
+    res = load_point_beams[True]
+    rise = (res.load > 0) & (res.load < 0.5 * res.peak_load) & (np.arange(len(res.load)) < np.argmax(res.load))
+    slope = np.polyfit(res.deflection[rise], res.load[rise], 1)[0]
+    assert slope == pytest.approx(res.elastic_stiffness, rel=0.03)
+    assert res.fracture_energy == pytest.approx((res.work + res.tail_work) / res.ligament_area)
+    assert 0 < res.damping_work < res.work
+    assert res.kinetic_energy + res.elastic_energy < 0.1 * res.work
+
+
+def test_a_bounded_moment_transfer_lets_the_cracked_beam_go(load_point_beams):
+    """Through-cracked, a beam whose links carry an unbounded elastic moment still holds a load across the crack:
+    the last links under the plate are compressed and never break, and their moment carries the halves (in the
+    quick beam 30-50 N, a quarter of the peak or more, at a CMOD of 0.3 mm; docs/fracture.md). With the moment bounded by the
+    bond section's strength the load falls to 2 % of the peak by a CMOD of 0.17 mm and G_F is 14 N/m (13 N/m at
+    half the rate), below the CMOD-controlled test's 20 N/m for this concrete with unbounded moments."""
+    bounded, free = load_point_beams[True], load_point_beams[False]
+    end = slice(-RECORDS_PER_PERIOD, None)                   # the last flexural period
+    assert np.mean(bounded.load[end]) < 0.1 * bounded.peak_load
+    assert np.mean(free.load[end]) > 0.2 * free.peak_load
+    assert bounded.fracture_energy < 0.6 * free.fracture_energy
+    assert bounded.stopped_by == "load" and 10.0 < bounded.fracture_energy < 20.0
+
+
+def test_unknown_control_refused(beam_model):
+    model, beam = beam_model
+    with pytest.raises(InputError, match="control = 'load': must be 'auto', 'cmod' or 'deflection'"):
+        bending_test(model, beam, cmod_rate=0.01, max_cmod=1e-4, control="load")

@@ -308,9 +308,11 @@ def calibrate_friction(model: DEMModel, spec: Specimen, targets: Concrete, biaxi
 
 
 #: the notched beam of the fracture-energy calibration (`femdem.materials.fracture`): depth, width [m], the CMOD
-#: rate [m/s] and the largest CMOD [m] (`femdem study fracture`'s 50 mm beam); and with ``--quick`` (the tests)
-FRACTURE_BEAM = {"depth": 0.05, "width": 0.025, "cmod_rate": 0.01, "max_cmod": 1.0e-3}
-FRACTURE_BEAM_QUICK = {"depth": 0.04, "width": 0.016, "cmod_rate": 0.016, "max_cmod": 2.4e-4}
+#: rate [m/s] (under load-point control the crosshead's rate is the CMOD's elastic rate), the largest CMOD [m] and
+#: the control (`fracture.default_control`: the load point for a bounded moment transfer; `femdem study
+#: fracture`'s 50 mm beam); and with ``--quick`` (the tests)
+FRACTURE_BEAM = {"depth": 0.05, "width": 0.025, "cmod_rate": 0.01, "max_cmod": 1.0e-3, "control": "auto"}
+FRACTURE_BEAM_QUICK = {"depth": 0.04, "width": 0.016, "cmod_rate": 0.016, "max_cmod": 2.4e-4, "control": "auto"}
 #: the softening zeta the fracture-energy search may use (the reachable G_F lies between these two's)
 SOFTENING_RANGE = (1.0, 200.0)
 
@@ -323,7 +325,7 @@ def beam_fracture_test(beam: dict, params: HentzParams, density: float, *, radiu
 
     _, info = fracture.notched_beam_test(beam["depth"], beam["width"], params, density, radius=radius, spread=spread,
                                          seed=seed, cmod_rate=beam["cmod_rate"], max_cmod=beam["max_cmod"],
-                                         damping=damping, progress=progress)
+                                         control=beam.get("control", "auto"), damping=damping, progress=progress)
     return info
 
 

@@ -52,6 +52,9 @@ def register(sub, add_common):
     p.add_argument("--rolling-stiffness", type=float, default=0.2,
                    help="beta_r of the moment transfer of intact links, K_r = beta_r K_n R_a R_b (default 0.2; "
                    "0 frees the rotations, which saturates f_c/f_t near 8)")
+    p.add_argument("--moment-limit", action="store_true",
+                   help="bound the moment transfer by the bond section's bending strength with its normal force "
+                        "(no moment at or past the tensile envelope; docs/dem-law.md)")
     p.add_argument("--surface-factor", default="1", metavar="C|auto",
                    help="c of the free-surface layer's links (femdem.dem.surface): 'auto' finds the c with which "
                    "the modulus does not depend on the specimen's size, so that members with few spheres across "
@@ -130,11 +133,15 @@ def run(args) -> int:
     if fracture_energy is not None and friction_auto:
         raise InputError("--fracture-energy with --friction-angle auto: one identification at a time (identify "
                          "phi_i first, then zeta with --friction-angle set to it)")
+    if fracture_energy is not None and args.rolling_stiffness > 0 and not args.moment_limit:
+        raise InputError("--fracture-energy: with the moment transfer elastic to rupture a notched beam cracked "
+                         "through still carries a quarter of its peak load (docs/fracture.md), so its work is no "
+                         "fracture energy: add --moment-limit (or --rolling-stiffness 0)")
     start = HentzParams(young_de=targets.young, stiffness_ratio=0.2, tensile_strength=targets.tensile_strength,
                         cohesion=targets.compressive_strength, friction_angle=math.radians(friction),
                         contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
                         gamma=args.gamma, rolling_stiffness=args.rolling_stiffness,
-                        shear_softening=args.shear_softening)
+                        shear_softening=args.shear_softening, moment_limit=args.moment_limit)
     surface_auto = args.surface_factor == "auto"
     if not surface_auto:
         try:

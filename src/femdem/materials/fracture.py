@@ -21,9 +21,12 @@ load long after the crack has crossed the ligament (a first version with held ba
 peak load at a CMOD of 1 mm).
 
 Protocol (`bending_test`): every sphere starts on the static elastic mode under these forces (`beam_mode`), so the
-beam is in equilibrium from the first step (as the uniaxial tests start from their own elastic mode); the **crack
-mouth opening (CMOD) is servo-controlled**, as in a lab's closed-loop test, through a stiff spring between its
-programme and the measured CMOD; Cundall damping as the calibration's tests have it.
+beam is in equilibrium from the first step (as the uniaxial tests start from their own elastic mode); the load
+follows a **crosshead at a constant rate through a stiff spring on the load point's deflection** where the moment
+transfer is bounded or off, else the **crack mouth opening (CMOD) is servo-controlled**, as in a lab's closed-loop
+test, through a stiff spring between its programme and the measured CMOD (`bending_test`'s `control`: a beam
+whose links carry an elastic moment to rupture still carries load cracked through, docs/fracture.md); Cundall
+damping as the calibration's tests have it.
 
     G_F = (W + W_tail) / (b (d - a))      the work of fracture (RILEM TC-50 FMC) over the ligament area
           W = integral of P d(delta) to the stop (P < `stop_fraction` P_max after the peak)
@@ -58,6 +61,9 @@ from femdem.materials.virtual_tests import network_stiffness, solve_network
 #: turn: the narrowest band whose spheres take positive shares centred on the width (`_Bearings`)
 SPAN_RATIO, NOTCH_RATIO = 4.0, 0.5
 BEARING_HALF_WIDTHS = (2.5, 3.0, 3.5, 4.0)
+#: the test's records per first flexural period of the beam (the CMOD servo's update; the load point's stop is
+#: judged on one period's mean load)
+RECORDS_PER_PERIOD = 50
 
 
 @dataclass(frozen=True, eq=False)
@@ -212,6 +218,9 @@ class FractureResult:
     initial_kinetic_energy: float = 0.0
     damping_work: float = 0.0
     final_damage: np.ndarray = field(repr=False, default=None)
+    #: the test's solver at its end (the cracked beam's state: links, damage, positions) and its bearings
+    solver: DEMSolver = field(repr=False, default=None)
+    bearings: "_Bearings" = field(repr=False, default=None)
 
 
 class _DampingWork:
@@ -229,6 +238,26 @@ class _DampingWork:
 
     def run(self, n: int) -> None:
         self.solver.run(n)
+
+
+class _Crosshead:
+    """The load-point servo of `bending_test`'s "deflection" control, called after every step: a crosshead moving
+    by `advance` [m] a step pulls the plate through a spring of stiffness `stiffness` [N/m] on the load's
+    work-conjugate deflection, P = max(0, K (delta* - delta)) (it can only push); `work` is the spring's work on
+    the beam, P held over each step."""
+
+    def __init__(self, bearings: "_Bearings", z0: np.ndarray, advance: float, stiffness: float):
+        self.bearings, self.z0, self.advance, self.stiffness = bearings, z0, advance, stiffness
+        self.at = self.delta = self.load = self.work = 0.0
+
+    def __call__(self, solver: DEMSolver) -> bool:
+        delta = self.bearings.deflection(solver.state.particle_x[:, 2] - self.z0)
+        self.work += self.load * (delta - self.delta)
+        self.delta = delta
+        self.at += self.advance
+        self.load = max(0.0, self.stiffness * (self.at - delta))
+        self.bearings.apply(solver, self.load)
+        return False
 
 
 class _Bearings:
@@ -267,7 +296,7 @@ class _Bearings:
 
 def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, damping: float = 0.4,
                  dt_safety: float = 0.8, stop_fraction: float = 0.02, max_cmod: float, servo_stiffness: float = 4.0,
-                 tail_power: float = 1.0,
+                 tail_power: float = 1.0, control: str = "auto",
                  progress=None, max_steps: int = 5_000_000) -> FractureResult:
     """Three-point bending of the notched beam (module docstring): the load P on free bearings (`_Bearings`),
     servo-controlled so that the CMOD follows its programme, until P has dropped below `stop_fraction` of its
@@ -283,8 +312,27 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
     it is less steep than K_s. The test starts on the elastic mode at the rate the spring in series lets the CMOD
     open (cmod_rate K_s / (K_s + K_c)), so it is steady from the first step.
 
+    `control` = "auto" (default): "deflection" where the moment transfer is bounded or off, else "cmod"
+    (`default_control`). "deflection": the load point instead (RILEM TC-50's own control), through the same kind
+    of spring between a crosshead moving at its programme and the load's work-conjugate deflection delta
+    (`_Bearings`, `_Crosshead`),
+    P = K_s k_el (delta* - delta) with K_s = `servo_stiffness` times the beam's elastic load per unit deflection,
+    set at every step. The spring acts where it measures (the CMOD servo's sensor is at the mouth, its force at the
+    plate and the supports: a feedback across the beam that can feed its vibrations), so the loop is a passive
+    spring that only the crosshead feeds; the crosshead moves at cmod_rate / (dCMOD / d delta), the CMOD's elastic
+    rate. The softening is followed while its P-delta slope is less steep than the spring's; past that the crack
+    runs dynamically and the damping takes what it releases, all within the work. The crosshead keeps its rate to
+    the end (a rate that grows, as the CMOD programme's tail, would load the halves with their own inertia); the
+    test stops when the mean load over the last flexural period is below `stop_fraction` P_max (a trough of the
+    halves' vibration does not stop it) or at `max_cmod`, the hinge's tail W_tail = P_end delta_end from that
+    period's mean load in either case.
+
     G_F (`FractureResult.fracture_energy`) is the work of fracture over the ligament area (module docstring), the
     damping's work and the energy left at the end booked beside it."""
+    if control not in CONTROLS:
+        raise InputError(f"control = {control!r}: must be 'auto', 'cmod' or 'deflection'")
+    if control == "auto":
+        control = default_control(model.params)
     if not cmod_rate > 0:
         raise InputError(f"cmod_rate = {cmod_rate:g} m/s: must be > 0")
     if not max_cmod > 0:
@@ -296,8 +344,11 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
     if not ratio > 0:
         raise SimulationError(f"notched beam: the elastic mode opens the crack mouth by {ratio:g} per unit deflection")
     k_c = k_el / ratio                                   # load per unit CMOD, elastic [N/m]
-    # the servo's spring in series with the beam: in the elastic range the CMOD opens at cmod_rate K_s / (K_s +
-    # K_c), the rate the test starts at (the mode is per unit downward deflection): steady from the first step
+    by_deflection = control == "deflection"
+    # the servo's spring in series with the beam: in the elastic range the controlled opening moves at its rate
+    # K_s / (K_s + K_beam), the rate the test starts at (the mode is per unit downward deflection): steady from the
+    # first step
+    rate0 = cmod_rate / ratio if by_deflection else cmod_rate          # the programme's rate, delta or CMOD [m/s]
     start = cmod_rate * servo_stiffness / (servo_stiffness + 1.0) / ratio
     mass = model.particle_mass[:, None]
     v0 = start * u_mode[:, :3]
@@ -306,22 +357,30 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
     kinetic0 = solver.kinetic_energy()
     dt = solver.dt
     period = 2.0 * math.pi * math.sqrt(0.5 * float(model.particle_mass.sum()) / k_el)
-    every = max(1, int(period / dt / 50))
+    every = max(1, int(period / dt / RECORDS_PER_PERIOD))
     x0 = s.particle_x.copy()
+    z0 = x0[:, 2].copy()
     load = 0.0
     deflections, loads, cmods = [0.0], [0.0], [0.0]
     work, delta_prev, target = 0.0, 0.0, 0.0
     peak, peak_at, step = 0.0, 0, 0
     stopped = "cmod"
     books = _DampingWork(solver)
+    crosshead = _Crosshead(bearings, z0, rate0 * dt, servo_stiffness * k_el)
     while step < max_steps:
         bearings.apply(solver, load)
-        books.run(every)
+        if by_deflection:
+            solver.run(every, callback=crosshead)
+        else:
+            books.run(every)
         step += every
         disp = s.particle_x - x0
         delta = bearings.deflection(disp[:, 2])
         c = cmod(disp, beam)
-        work += load * (delta - delta_prev)              # P constant over the record: its exact work
+        if by_deflection:
+            work, load = crosshead.work, crosshead.load
+        else:
+            work += load * (delta - delta_prev)              # P constant over the record: its exact work
         delta_prev = delta
         deflections.append(delta)
         loads.append(load)
@@ -330,18 +389,27 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
             progress.advance(every, sim=f"cmod={1e6 * c:.1f}um")
         if load > peak:
             peak, peak_at = load, len(loads) - 1
-        past = peak > 0 and c > 2 * cmods[peak_at]
-        if past and load < stop_fraction * peak:
-            stopped = "load"
-            break
+        if by_deflection:
+            past = peak > 0 and delta > 2 * deflections[peak_at]
+            if past and np.mean(loads[-RECORDS_PER_PERIOD:]) < stop_fraction * peak:
+                stopped = "load"
+                break
+        else:
+            past = peak > 0 and c > 2 * cmods[peak_at]
+            if past and load < stop_fraction * peak:
+                stopped = "load"
+                break
         if c >= max_cmod:
             break
-        rate = cmod_rate * ((target / (2 * cmods[peak_at])) ** tail_power if past and len(loads) - 1 > peak_at
-                            else 1.0)
-        target += max(rate, cmod_rate) * every * dt
-        load = max(0.0, servo_stiffness * k_c * (target - c))
+        if not by_deflection:
+            grow = (target / (2 * cmods[peak_at])) ** tail_power if past and len(loads) - 1 > peak_at else 1.0
+            target += rate0 * max(grow, 1.0) * every * dt
+            load = max(0.0, servo_stiffness * k_c * (target - c))
     d, P, w = np.array(deflections), np.array(loads), np.array(cmods)
-    tail = max(0.0, float(P[-1] * d[-1])) if stopped == "load" else 0.0
+    if by_deflection:              # the hinge's P ~ 1 / delta^2 beyond the end, from the last period's mean load
+        tail = max(0.0, float(np.mean(P[-RECORDS_PER_PERIOD:])) * float(d[-1]))
+    else:
+        tail = max(0.0, float(P[-1] * d[-1])) if stopped == "load" else 0.0
     area = beam.ligament_area
     lig = beam.depth - beam.notch_depth
     kinetic, elastic = solver.kinetic_energy(), solver.elastic_energy()
@@ -353,7 +421,19 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
                           flexural_strength=1.5 * peak * beam.span / (beam.width * lig**2),
                           kinetic_energy=kinetic, elastic_energy=elastic, damping_work=books.work,
                           initial_kinetic_energy=kinetic0,
-                          final_damage=solver.link_damage())
+                          final_damage=solver.link_damage(), solver=solver, bearings=bearings)
+
+
+#: the bending test's controls: the crack mouth opening, the load point, or the one the law allows
+CONTROLS = ("auto", "cmod", "deflection")
+
+
+def default_control(params) -> str:
+    """The control of `bending_test`'s "auto": the load point ("deflection") where the moment transfer is bounded
+    (``moment_limit``) or off (beta_r = 0); else the CMOD, because a beam whose links carry an elastic moment to
+    rupture still carries a quarter of its peak load when cracked through (docs/fracture.md), so that the load-point
+    test never ends, while the CMOD test stops where the load first falls to `stop_fraction`."""
+    return "deflection" if params.moment_limit or params.rolling_stiffness <= 0 else "cmod"
 
 
 def notched_beam_test(depth, width, params, density, *, radius, spread, seed=1, **kwargs):

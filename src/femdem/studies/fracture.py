@@ -1,8 +1,10 @@
 """``femdem study fracture``: the fracture energy of the DEM concrete, notched beams in three-point bending.
 
 For each beam depth (``--set depths=0.05,0.1``; width ``--set width``, span 4 d, notch d / 2; the spheres of the
-calibration specimen, `femdem.materials.specimen`) the study runs the CMOD-controlled bending test of
-`femdem.materials.fracture` and takes G_F from the work of fracture over the ligament area. The concrete's f_c
+calibration specimen, `femdem.materials.specimen`) the study runs the bending test of
+`femdem.materials.fracture` and takes G_F from the work of fracture over the ligament area; ``--set control=``
+``auto`` (default: the load point where the concrete's moment transfer is bounded or off, else the CMOD),
+``deflection`` or ``cmod``. The concrete's f_c
 and f_t come from the calibration's quasi-static tests on its specimen, and the target is the fib Model Code
 2010's estimate 73 f_cm^0.18 N/m (`criteria.mc2010_fracture_energy` [R]) unless ``--set target=G_F`` [N/m]
 gives one. The law's softening ζ is the concrete's (``--params``, else the built-in set) unless ``--set
@@ -25,7 +27,7 @@ from femdem.dem.packing import radius_parameters
 from femdem.errors import InputError
 from femdem.materials.calibration import FRACTURE_BEAM
 from femdem.materials.criteria import mc2010_fracture_energy
-from femdem.materials.fracture import notched_beam_test
+from femdem.materials.fracture import CONTROLS, default_control, notched_beam_test
 from femdem.studies.options import with_defaults
 from femdem.studies.uniaxial import add_arguments as _specimen_arguments
 from femdem.studies.uniaxial import params_and_specimen
@@ -35,7 +37,8 @@ DESCRIPTION = "fracture energy of notched beams in three-point bending (work of 
 #: cmod_rate [m/s] and max_cmod [m] are those of the calibration's beam (`calibration.FRACTURE_BEAM`, 50 mm deep);
 #: both scale with the depth (the same rotation rate of the halves, the same opening relative to the ligament)
 FULL = {"depths": "0.05,0.1", "width": FRACTURE_BEAM["width"], "cmod_rate": FRACTURE_BEAM["cmod_rate"],
-        "max_cmod": FRACTURE_BEAM["max_cmod"], "stop_fraction": 0.02, "softening": 0.0, "target": 0.0, "seed": 1}
+        "max_cmod": FRACTURE_BEAM["max_cmod"], "stop_fraction": 0.02, "softening": 0.0, "target": 0.0, "seed": 1,
+        "control": "auto"}
 QUICK = {**FULL, "depths": "0.04", "width": 0.016, "cmod_rate": 0.02, "max_cmod": 3.0e-4}
 REFERENCE_DEPTH = FRACTURE_BEAM["depth"]
 
@@ -58,6 +61,9 @@ def parse_options(options: dict, quick: bool) -> dict:
             raise InputError(f"--set {key}={opts[key]}: must be > 0")
     if not 0 < opts["stop_fraction"] < 1:
         raise InputError(f"--set stop_fraction={opts['stop_fraction']}: must be in (0, 1)")
+    if opts["control"] not in CONTROLS:
+        raise InputError(f"--set control={opts['control']}: must be auto, cmod (the crack mouth opening) or "
+                         "deflection (the load point)")
     if opts["softening"] < 0 or opts["target"] < 0:
         raise InputError("--set softening / target: must be > 0 (0: the concrete's ζ / the MC2010 estimate)")
     return opts
@@ -85,12 +91,14 @@ def run(outdir: Path, *, quick: bool, options: dict, args=None) -> dict:
             res, info = notched_beam_test(depth, opts["width"], params, density, radius=radius,
                                           spread=spread, seed=opts["seed"], cmod_rate=opts["cmod_rate"] * scale,
                                           max_cmod=opts["max_cmod"] * scale, stop_fraction=opts["stop_fraction"],
-                                          progress=bar)
+                                          control=opts["control"], progress=bar)
         beams.append({**info, "curve": res})
     gf = beams[0]["fracture_energy"]
     summary = {"fracture_energy": gf, "target_fracture_energy": target, "relative_error": gf / target - 1.0,
                "reference": "fib Model Code 2010 §5.1.5.2 [R]: G_F = 73 f_cm^0.18" if not opts["target"] else
-               "--set target", "softening": params.softening, "tensile_strength": ten.strength,
+               "--set target", "softening": params.softening, "moment_limit": params.moment_limit,
+               "control": default_control(params) if opts["control"] == "auto" else opts["control"],
+               "tensile_strength": ten.strength,
                "compressive_strength": com.strength, "young_modulus": com.young_modulus,
                "characteristic_length": com.young_modulus * gf / ten.strength**2,
                "beams": [{k: v for k, v in b.items() if k != "curve"} for b in beams],
