@@ -15,7 +15,8 @@ the peak of the four corner load cells' summed reaction.
 The model of each slab (a `femdem run` of a coupled case, written into ``SLAB/``):
 
 - **concrete**: the DEM calibrated (`femdem calibrate`, undamped, intact links frictionless as in `femdem study
-  penetration`, the links' strengths rising with their strain rate as MC2010's, ``rate_dependence``) on the slab's
+  penetration`, the links' strengths rising with their strain rate as MC2010's, ``rate_dependence``; the moment
+  transfer bounded with ``moment_limit=true``, docs/dem-law.md) on the slab's
   E_c (secant), f_c (at the test's age) and f_t (the thesis's f_t* from the modulus of rupture), nu = 0.2 and a
   density of 2 440 kg/m^3 (both assumed: the density is the mix design's mass per m^3); the FE far field linear
   with the same E, nu and density;
@@ -90,7 +91,7 @@ DENSITY = 2440.0
 FULL = {"slabs": "TH2", "radius": 7e-3, "spread": 0.25, "seed": 1, "elem_size": 0.03, "core_width": 0.7,
         "layers": 2, "bearing": 0.1, "cover": 0.02, "friction": 0.5, "friction_angle": 0.0,
         "rate_dependence": "mc2010-low", "duration": 15e-3, "frames": 6, "scale": 1.0, "params": "",
-        "quick_calibration": False, "adaptive": False, "softening": 25.0, "history_interval": 2e-5}
+        "quick_calibration": False, "adaptive": False, "moment_limit": False, "softening": 25.0, "history_interval": 2e-5}
 #: the test version: slab TH2 scaled by 0.25 (lengths; masses by its cube; the same speed and materials), a quick
 #: calibration, 1 ms
 QUICK = dict(FULL, radius=4e-3, elem_size=0.0125, scale=0.25, duration=1e-3, frames=2, quick_calibration=True)

@@ -27,10 +27,12 @@ def check_concrete_options(out: dict) -> dict:
 def calibrate_concrete(path: Path, *, young: float, tensile: float, compressive: float, density: float,
                        opts: dict, what: str, softening: float | None = None) -> str:
     """`femdem calibrate` on E, f_t, f_c, nu = 0.2 and `density` (undamped, the options' intact-link friction
-    angle and rate law, `softening` zeta if given, ``--quick`` with ``quick_calibration``), written to `path`
+    angle, rate law and ``moment_limit``, `softening` zeta if given, ``--quick`` with ``quick_calibration``), written to `path`
     unless it exists; returns its path. `what` names the concrete in the messages."""
     from femdem.materials import calibration_cli
 
+    if opts.get("moment_limit"):
+        path = path.with_name(f"{path.stem}_moment_limit{path.suffix}")
     if path.exists():
         return str(path)
     argv = ["--young", repr(young), "--poisson", "0.2", "--tensile-strength", repr(tensile),
@@ -38,6 +40,8 @@ def calibrate_concrete(path: Path, *, young: float, tensile: float, compressive:
             repr(opts["friction_angle"]), "--damping", "0", "--rate-dependence", opts["rate_dependence"]]
     if softening is not None:
         argv += ["--softening", repr(softening)]
+    if opts.get("moment_limit"):
+        argv += ["--moment-limit"]
     argv += ["--out", str(path)] + (["--quick"] if opts["quick_calibration"] else [])
     print(f"calibrating the DEM on {what}")
     if calibration_cli.main(argv) != 0:

@@ -13,7 +13,8 @@ The model of each shot (a `femdem run` of a coupled case, written into ``shot_V/
   rate as MC2010's factors, ``rate_dependence``) on that shot's f_c, with E and f_t estimated from it by EN 1992-1-1
   Table 3.1 (`femdem.materials.concrete.eurocode2_estimates`; the source gives neither), nu = 0.2 (assumed), the
   intact links' friction ``friction_angle`` (default 0: the setting that follows Richart's triaxial tests best,
-  docs/triaxial.md); the FE far field linear with the same E, nu and density;
+  docs/triaxial.md), the moment transfer bounded with ``moment_limit=true`` (docs/dem-law.md); the FE far field
+  linear with the same E, nu and density;
 - **target**: a square block of side the cylinder's diameter and of its length (the steel jacket is left out: its
   lateral confinement is assumed negligible), its rear face held axially; a DE core of spheres (mean radius
   ``radius``) under the impact point, ``core_width`` wide and ``core_depth`` (V_s / 277 m/s)^2 deep (a depth of
@@ -67,7 +68,8 @@ REFERENCE_SPEED = 277.0
 #: projectile reach within 0.05 m of its bottom, 2026-12-21)
 FULL = {"shots": "277", "radius": 4e-3, "spread": 0.25, "seed": 1, "elem_size": 0.02, "core_width": 0.2,
         "core_depth": 0.45, "core_margin": 0.05, "core_growth": 1.6, "layers": 2, "friction": 0.1,
-        "friction_angle": 0.0, "rate_dependence": "mc2010-low", "duration_factor": 3.0, "params": "",
+        "friction_angle": 0.0, "rate_dependence": "mc2010-low", "moment_limit": False, "duration_factor": 3.0,
+        "params": "",
         "frames": 6, "scale": 1.0, "quick_calibration": False, "growth": 1.2, "max_elem_factor": 4.0,
         "max_tries": 1, "stop_fraction": 0.03}
 #: the test version: the 277 m/s shot on a target and a projectile scaled by 0.25 (so the same model, smaller),
