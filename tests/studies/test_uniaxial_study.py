@@ -67,6 +67,8 @@ def test_study_outputs(calibrated):
     p, _ = read_params(out / "case.toml")               # the resolved input reads back as parameters
     assert p.young_de == summary["params"]["young_de"]
     assert summary["strength_ratio"] == pytest.approx(summary["compressive_strength"] / summary["tensile_strength"])
+    # and what it is: a concrete's f_c / f_t, 8-15 (fib MC2010 f_ctm = 0.3 f_ck^(2/3): f_ck / f_ctm 10.4 at 30 MPa)
+    assert 8.0 < summary["strength_ratio"] < 15.0
 
 
 def test_calibrate_with_the_surface_factor(tmp_path, capsys):

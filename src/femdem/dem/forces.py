@@ -197,7 +197,9 @@ def interaction_forces(pairs, d0, kn, ks, kr, fn_max, coh0, weight, tan_i, tan_c
                     # the bond section's bending strength with its normal force: the edge of a circular section
                     # of radius R_min reaches the tensile strength left, F_lim = F_max undamaged, else the
                     # envelope (1 - d) K_n kappa, when M R_min / I = F_lim / S - F_n / S, I = S R_min^2 / 4;
-                    # beyond it the moment slips (plastic), as the shear force does at its cap
+                    # beyond it the moment slips (plastic), as the shear force does at its cap. (With a rate-
+                    # dependent strength an elastic link's bound takes the static F_max: its factor is only
+                    # computed once the link leaves the elastic path.)
                     f_lim = fmax if damage == 0.0 else (1.0 - damage) * kn[l] * kappa[l]
                     cap = 0.25 * min(ra, rb) * max(0.0, f_lim - fn)
                     mm = mr[l, 0] * mr[l, 0] + mr[l, 1] * mr[l, 1] + mr[l, 2] * mr[l, 2]
