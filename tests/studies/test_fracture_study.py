@@ -40,7 +40,8 @@ def test_curve_csv(study):
 
 
 @pytest.mark.parametrize("opt, msg", [("depths=0,0.1", "beam depths > 0"), ("width=-1", "width=-1.0: must be > 0"),
-                                      ("stop_fraction=2", "must be in (0, 1)"), ("softening=-1", "must be > 0")])
+                                      ("stop_fraction=2", "must be in (0, 1)"), ("softening=-1", "must be > 0"),
+                                      ("control=load", "--set control=load: must be auto, cmod")])
 def test_bad_options(tmp_path, capsys, opt, msg):
     out = tmp_path / "bad"
     assert main(["study", "fracture", "--quick", "--quiet", "--set", opt, "--out", str(out)]) == 2

@@ -27,8 +27,9 @@ def check_concrete_options(out: dict) -> dict:
 def calibrate_concrete(path: Path, *, young: float, tensile: float, compressive: float, density: float,
                        opts: dict, what: str, softening: float | None = None) -> str:
     """`femdem calibrate` on E, f_t, f_c, nu = 0.2 and `density` (undamped, the options' intact-link friction
-    angle, rate law and ``moment_limit``, `softening` zeta if given, ``--quick`` with ``quick_calibration``), written to `path`
-    unless it exists; returns its path. `what` names the concrete in the messages."""
+    angle, rate law and ``moment_limit``, `softening` zeta if given, ``--quick`` with ``quick_calibration``),
+    written to `path` (``NAME_moment_limit.toml`` with the bound) unless it exists; returns its path. `what` names
+    the concrete in the messages."""
     from femdem.materials import calibration_cli
 
     if opts.get("moment_limit"):
