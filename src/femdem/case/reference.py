@@ -101,10 +101,12 @@ def _builtin_dem(name: str) -> str:
     from femdem.materials.builtin import DEFAULT_DENSITY, DEFAULT_PARAMS
 
     builtin = params_to_dict(DEFAULT_PARAMS, DEFAULT_DENSITY)
-    if name == "moment_limit" and name not in builtin:      # written only when on
-        return "from `params`, else `false` (built-in)"
-    if name not in builtin:            # a key the built-in set leaves to another (shear_softening: softening)
-        return "from `params`, else as `softening`"
+    if name not in builtin:            # a key written only when it differs from the law's default
+        default = getattr(DEFAULT_PARAMS, name)
+        if default is None:            # one the built-in set leaves to another (shear_softening: softening)
+            return "from `params`, else as `softening`"
+        shown = str(default).lower() if isinstance(default, bool) else f"{default:.4g}"
+        return f"from `params`, else `{shown}` (built-in)"
     value = builtin[name]
     shown = f'"{value}"' if isinstance(value, str) else f"{value:.4g}"
     return f"from `params`, else `{shown}` (built-in)"

@@ -368,10 +368,10 @@ def bending_test(model: DEMModel, beam: NotchedBeam, *, cmod_rate: float, dampin
     books = _DampingWork(solver)
     crosshead = _Crosshead(bearings, z0, rate0 * dt, servo_stiffness * k_el)
     while step < max_steps:
-        bearings.apply(solver, load)
-        if by_deflection:
+        if by_deflection:              # the crosshead sets the load after every step
             solver.run(every, callback=crosshead)
         else:
+            bearings.apply(solver, load)
             books.run(every)
         step += every
         disp = s.particle_x - x0
