@@ -14,10 +14,11 @@ from femdem.errors import InputError
 from femdem.materials.builtin import DEFAULT_PARAMS, SURFACE_PARAMS
 from femdem.materials.calibration import (
     specimen_surface,
+    surface_factor_for_flexure,
     surface_factor_for_size_independence,
 )
 from femdem.materials.params_file import read_params, write_params
-from femdem.materials.virtual_tests import elastic_static, make_specimen
+from femdem.materials.virtual_tests import elastic_static, flexural_modulus, make_specimen
 
 LO, HI = np.zeros(3), np.array([0.02, 0.02, 0.04])
 
@@ -113,3 +114,74 @@ def test_shipped_surface_params_keep_the_modulus_on_a_smaller_specimen():
     e_builtin = elastic_static(build_model(x, r, DEFAULT_PARAMS, density=2400.0), spec)[0]
     assert abs(e_surface / TARGET_YOUNG - 1) < 0.03
     assert e_builtin / TARGET_YOUNG < 0.93
+
+
+@pytest.mark.parametrize("modulus", ["platens", "gauge"])
+def test_flexural_modulus_of_a_fibre_lattice(modulus):
+    """A cubic lattice of n x n fibres along z, linked only along the axes with no shear or moment stiffness:
+    every fibre stretches on its own, so E = k / a and, over the nominal section n a wide,
+    E_f = E (1 - 1/n^2) exactly (the fibres' sum of x^2 against the section's integral)."""
+    n, m, a = 6, 10, 2e-3
+    ijk = np.stack(np.meshgrid(np.arange(n), np.arange(n), np.arange(m), indexing="ij"), axis=-1).reshape(-1, 3)
+    x = (ijk + 0.5) * a
+    r = np.full(len(x), 0.5 * a)
+    lo, hi = np.zeros(3), np.array([n * a, n * a, m * a])
+    p = replace(DEFAULT_PARAMS, stiffness_ratio=0.0, rolling_stiffness=0.0, gamma=1.2)
+    model = build_model(x, r, p, density=2400.0)
+    assert model.n_links == 3 * n * n * m - 2 * n * m - n * n        # axis neighbours only
+    spec = make_specimen(x, r, lo, hi)
+    young = elastic_static(model, spec, modulus)[0]
+    k = float(model.link_kn[0])
+    if modulus == "gauge":
+        assert young == pytest.approx(k / a, rel=1e-8)
+    assert flexural_modulus(model, spec, lo, hi, modulus) / young == pytest.approx(1 - 1 / n**2, rel=1e-8)
+
+
+def test_flexural_factor_is_the_root_of_its_condition():
+    """`surface_factor_for_flexure` returns the c at which the specimen's flexural and axial moduli agree (a
+    solve at that c, apart from the search's), between no correction, where the specimen bends softer than it
+    stretches (the missing band is at the outer fibres), and the size-independence c, where it bends stiffer."""
+    from femdem.materials.specimen import default_specimen
+
+    x, r, lo, hi = default_specimen(True)
+    c, info = surface_factor_for_flexure(SURFACE_PARAMS, x, r, lo, hi, log=lambda s: None)
+    spec = make_specimen(x, r, lo, hi)
+    base = build_model(x, r, SURFACE_PARAMS, density=2400.0, surface=specimen_surface(x, r, lo, hi))
+
+    def ratio(factor):
+        m = with_params(base, replace(SURFACE_PARAMS, surface_factor=factor))
+        return flexural_modulus(m, spec, lo, hi, "gauge") / elastic_static(m, spec, "gauge")[0]
+
+    assert abs(ratio(c) - 1) < 2e-3 and abs(info["flexural_young"] / info["young"] - 1) < 2e-3
+    assert ratio(1.0) < 0.95 and ratio(SURFACE_PARAMS.surface_factor) > 1.01
+    assert 1.0 < c < SURFACE_PARAMS.surface_factor
+
+
+def test_shipped_flexural_params_bend_an_unseen_beam_at_its_modulus():
+    """SURFACE_FLEXURAL_PARAMS (c from the full specimen, 12 across) on a member the condition did not see: a
+    0.4 m strip with 8 spheres across in four-point bending (femdem study bending's protocol) bends within 5 % of
+    its own axial modulus (the issue's goal for a slab), where the size-independence set bends 10 % stiffer and
+    the uncorrected layer 10 % softer."""
+    from femdem.materials.builtin import SURFACE_FLEXURAL_PARAMS
+    from femdem.materials.virtual_tests import network_stiffness, solve_network
+    from femdem.studies import bending
+
+    opts = bending.parse_options({"length": 0.4, "width": 0.04, "thickness": 0.04}, True)
+    xs, rs = bending.strip_packing(opts, 8)
+    strip = bending.strip_model(opts, xs, rs)
+    L, rm = opts["length"], float(rs.mean())
+    ends = xs[:, 0] < 2 * rm, xs[:, 0] > L - 2 * rm
+    pull = np.zeros(6 * len(xs))
+    pull[6 * np.flatnonzero(ends[0])] = -1.0 / ends[0].sum()
+    pull[6 * np.flatnonzero(ends[1])] = 1.0 / ends[1].sum()
+    fixed = np.array([6 * q + k for q, comps in bending._pins(xs, opts) for k in comps])
+    mid = np.abs(xs[:, 0] - L / 2) < L / 4
+
+    def ratio(params):
+        model = with_params(strip, params)
+        u = solve_network(network_stiffness(model).tocsr(), fixed, np.zeros(len(fixed)), xs, load=pull)
+        axial = 1.0 / (opts["width"] * opts["thickness"]) / np.polyfit(xs[mid, 0], u[6 * np.flatnonzero(mid)], 1)[0]
+        return bending.dem_flexural_modulus(opts, model) / axial
+
+    assert abs(ratio(SURFACE_FLEXURAL_PARAMS) - 1) < 0.05
+    assert ratio(SURFACE_PARAMS) > 1.08 and ratio(replace(SURFACE_PARAMS, surface_factor=1.0)) < 0.92

@@ -44,6 +44,11 @@ def test_dem_strips_and_the_causes(study):
     # the free-surface factor and sphere centres filling the strip both stiffen it, at every size
     for b, c, cp, k in zip(builtin, surface, s["surface_platens_stiffness_ratio"], cut):
         assert c > b and cp > b and k > b
+    # the flexural condition's c (2.14, below the size-independence c 2.77) stiffens less than the latter: the
+    # section's outer fibres, which bending weights, were what the larger c over-stiffened
+    for b, c, f in zip(builtin, surface, s["surface_flexural_stiffness_ratio"]):
+        assert b < f < c
+    assert s["surface_flexural_factor"] < s["surface_factor"]
     # the prisms: the built-in modulus grows with the spheres across, the corrected one much less
     e_b, e_s = s["uniaxial_young_gauge"]["builtin"], s["uniaxial_young_gauge"]["surface"]
     assert e_b[1] / e_b[0] > 1.1 and abs(e_s[1] / e_s[0] - 1) < 0.5 * (e_b[1] / e_b[0] - 1)

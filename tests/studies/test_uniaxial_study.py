@@ -71,20 +71,30 @@ def test_study_outputs(calibrated):
     assert 8.0 < summary["strength_ratio"] < 15.0
 
 
-def test_calibrate_with_the_surface_factor(tmp_path, capsys):
-    """`--surface-factor auto` finds c, calibrates with it and writes it: the targets are met as without it."""
+@pytest.mark.parametrize("condition", ["auto", "flexural"])
+def test_calibrate_with_the_surface_factor(tmp_path, capsys, condition):
+    """`--surface-factor auto` (the modulus independent of the size) or `flexural` (the specimen bends at its axial
+    modulus) finds c, calibrates with it and writes it and its condition: the targets are met as without it."""
     import tomllib
 
     params = tmp_path / "p.toml"
     rc = main(["calibrate", "--young", "34e9", "--poisson", "0.2", "--tensile-strength", "3.2e6",
-               "--compressive-strength", "38e6", "--quick", "--surface-factor", "auto", "--out", str(params)])
+               "--compressive-strength", "38e6", "--quick", "--surface-factor", condition, "--modulus", "gauge",
+               "--out", str(params)])
     out = capsys.readouterr().out
-    assert rc == 0 and "the half-width prism's modulus is that of the specimen" in out
+    assert rc == 0
     p, _ = read_params(params)
     data = tomllib.loads(params.read_text())
     assert 1.5 < p.surface_factor < 5.0
     cal = data["calibration"]
-    assert abs(cal["surface_young_half"] / cal["surface_young_full"] - 1) < 2e-3
+    if condition == "auto":
+        assert "the half-width prism's modulus is that of the specimen" in out
+        assert abs(cal["surface_young_half"] / cal["surface_young_full"] - 1) < 2e-3
+        assert cal["surface_condition"] == "size"
+    else:
+        assert "the specimen bends at its axial modulus (gauge)" in out
+        assert abs(cal["surface_flexural_young"] / cal["surface_young"] - 1) < 2e-3
+        assert cal["surface_condition"] == "flexural"
     for key, tol in (("young_modulus", 0.03), ("poisson_ratio", 0.03), ("tensile_strength", 0.05),
                      ("compressive_strength", 0.05)):
         assert abs(cal[f"achieved_{key}"] / TARGETS[key] - 1.0) <= tol, key

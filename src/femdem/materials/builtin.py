@@ -42,3 +42,15 @@ SURFACE_PLATENS_PARAMS = HentzParams(young_de=24254616660.731213, stiffness_rati
                                      friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
                                      softening=5.0, gamma=1.5, rolling_stiffness=0.2,
                                      surface_factor=2.551816358185447)
+#: the same targets with the free-surface correction that makes the calibration specimen bend at its axial
+#: modulus (both on a gauge), the output of
+#:     femdem calibrate --young 34e9 --poisson 0.2 --tensile-strength 3.2e6 --compressive-strength 38e6 \
+#:         --surface-factor flexural --modulus gauge --out p.toml
+#: (c 2.143 from the flexural condition on the full specimen; achieved E 34.0 GPa, nu 0.1998, f_t 3.19 MPa,
+#: f_c 37.9 MPa): `examples/params/c30_surface_flexural.toml`, the set with which members with 10 spheres across
+#: bend at the calibrated E (docs/bending.md)
+SURFACE_FLEXURAL_PARAMS = HentzParams(young_de=23900616328.47359, stiffness_ratio=0.20763053235664586,
+                                      tensile_strength=2129936.208857082, cohesion=5486688.819972427,
+                                      friction_angle=math.radians(30.0), contact_friction_angle=math.radians(30.0),
+                                      softening=5.0, gamma=1.5, rolling_stiffness=0.2,
+                                      surface_factor=2.143310023147454)

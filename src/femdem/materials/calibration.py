@@ -113,31 +113,70 @@ def surface_factor_for_size_independence(params, x, r, lo, hi, *, seed: int = 1,
     models = [build_model(xi, ri, params, density=1.0, surface=specimen_surface(xi, ri, l, h))
               for xi, ri, l, h in cases]
     specs = [make_specimen(xi, ri, l, h) for xi, ri, l, h in cases]
-    seen = {}
 
     def moduli(c):
+        p = replace(params, surface_factor=float(c))
+        e = [elastic_static(with_params(m, p), s, modulus)[0] for m, s in zip(models, specs)]
+        log(f"surface factor {c:.4g}: E = {e[0]:.4g} Pa ({len(x)} spheres), {e[1]:.4g} Pa "
+            f"(half width, {len(xh)} spheres)")
+        return e
+
+    c, (e_full, e_half) = _surface_root(moduli, bracket, lambda b, e: (
+        f"surface factor: the half-width prism stays softer up to c = {b:g} (E {e[1]:.4g} against "
+        f"{e[0]:.4g} Pa); the packing's surface layer is not what femdem.dem.surface assumes"))
+    return c, {"young_full": e_full, "young_half": e_half, "spheres_half": len(xh)}
+
+
+def _surface_root(pair, bracket, too_soft) -> tuple[float, tuple]:
+    """(c, pair(c)) for the c of `bracket` where pair(c) = (a, b) has b / a = 1 (b / a rising with c; each c
+    evaluated once): the bracket's low end if b / a is already >= 1 there; `too_soft(c_high, pair(c_high))` is the
+    error's text if it stays below 1 up to the high end."""
+    seen = {}
+
+    def value(c):
         if c not in seen:
-            p = replace(params, surface_factor=float(c))
-            seen[c] = [elastic_static(with_params(m, p), s, modulus)[0] for m, s in zip(models, specs)]
-            log(f"surface factor {c:.4g}: E = {seen[c][0]:.4g} Pa ({len(x)} spheres), {seen[c][1]:.4g} Pa "
-                f"(half width, {len(xh)} spheres)")
+            seen[c] = pair(c)
         return seen[c]
 
     def gap(c):
-        e_full, e_half = moduli(c)
-        return e_half / e_full - 1.0
+        a, b = value(c)
+        return b / a - 1.0
 
-    a, b = bracket
-    if gap(a) >= 0.0:
-        c = a
-    elif gap(b) <= 0.0:
-        raise InputError(f"surface factor: the half-width prism stays softer up to c = {b:g} "
-                         f"(E {seen[b][1]:.4g} against {seen[b][0]:.4g} Pa); the packing's surface layer is not "
-                         "what femdem.dem.surface assumes")
-    else:
-        c = float(brentq(gap, a, b, xtol=1e-3, rtol=1e-4))
-    e_full, e_half = moduli(c)
-    return c, {"young_full": e_full, "young_half": e_half, "spheres_half": len(xh)}
+    lo, hi = bracket
+    if gap(lo) >= 0.0:
+        return float(lo), value(lo)
+    if gap(hi) <= 0.0:
+        raise InputError(too_soft(hi, value(hi)))
+    c = float(brentq(gap, lo, hi, xtol=1e-3, rtol=1e-4))
+    return c, value(c)
+
+
+def surface_factor_for_flexure(params, x, r, lo, hi, *, log=print, bracket=(1.0, 8.0),
+                               modulus: str = "gauge") -> tuple[float, dict]:
+    """c (`HentzParams.surface_factor`) with which the specimen (x, r in [lo, hi]) bends at its axial modulus:
+    its static flexural modulus under platens rotated in pure bending equals its static E, both read as `modulus`
+    says (`virtual_tests.flexural_modulus`, `elastic_static`). A homogeneous section has E_f = E; the missing band
+    outside the first layer's centres lowers E_f more than E (the outer fibres carry bending), the layer's c-times
+    links raise both. It fixes the stiffness where bending puts it, the faces, where the size-independence
+    condition (`surface_factor_for_size_independence`) fixes the section's sum (docs/bending.md).
+    Returns (c, {"young", "flexural_young"} at c)."""
+    from femdem.dem.model import build_model
+    from femdem.materials.virtual_tests import flexural_modulus, network_stiffness
+
+    model = build_model(x, r, params, density=1.0, surface=specimen_surface(x, r, lo, hi))
+    spec = make_specimen(x, r, lo, hi)
+
+    def moduli(c):
+        m = with_params(model, replace(params, surface_factor=float(c)))
+        e = (elastic_static(m, spec, modulus)[0], flexural_modulus(m, spec, lo, hi, modulus,
+                                                                   stiffness=network_stiffness(m)))
+        log(f"surface factor {c:.4g}: E = {e[0]:.4g} Pa, flexural E = {e[1]:.4g} Pa ({modulus})")
+        return e
+
+    c, (young, flexural) = _surface_root(moduli, bracket, lambda b, e: (
+        f"surface factor: the specimen still bends softer than it stretches at c = {b:g} (flexural E "
+        f"{e[1]:.4g} against {e[0]:.4g} Pa); the packing's surface layer is not what femdem.dem.surface assumes"))
+    return c, {"young": young, "flexural_young": flexural}
 
 
 #: Cundall damping of the calibration's tests (the default): it keeps them quasi-static, and it carries part of

@@ -55,10 +55,11 @@ def register(sub, add_common):
     p.add_argument("--moment-limit", action="store_true",
                    help="bound the moment transfer by the bond section's bending strength with its normal force "
                         "(no moment at or past the tensile envelope; docs/dem-law.md)")
-    p.add_argument("--surface-factor", default="1", metavar="C|auto",
+    p.add_argument("--surface-factor", default="1", metavar="C|auto|flexural",
                    help="c of the free-surface layer's links (femdem.dem.surface): 'auto' finds the c with which "
-                   "the modulus does not depend on the specimen's size, so that members with few spheres across "
-                   "(slabs in bending) have the calibrated E; default 1 (off)")
+                   "the modulus does not depend on the specimen's size; 'flexural' the c with which the specimen "
+                   "bends at its axial modulus, so that members with few spheres across (slabs, beams) bend at "
+                   "the calibrated E (docs/bending.md); default 1 (off)")
     p.add_argument("--modulus", choices=("platens", "gauge"), default="platens",
                    help="how E is measured: 'platens' (the specimen's length change, default) or 'gauge' (the "
                    "axial strain of its middle, as an extensometer; the end zones at the platens do not enter)")
@@ -94,6 +95,7 @@ def run(args) -> int:
         calibrate_friction,
         mc2010_biaxial_strength,
         specimen_surface,
+        surface_factor_for_flexure,
         surface_factor_for_size_independence,
     )
     from femdem.materials.concrete import Concrete
@@ -142,24 +144,30 @@ def run(args) -> int:
                         contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
                         gamma=args.gamma, rolling_stiffness=args.rolling_stiffness,
                         shear_softening=args.shear_softening, moment_limit=args.moment_limit)
-    surface_auto = args.surface_factor == "auto"
+    surface_auto = args.surface_factor in ("auto", "flexural")
     if not surface_auto:
         try:
             factor = float(args.surface_factor)
         except ValueError:
-            raise InputError(f"--surface-factor = {args.surface_factor!r}: must be a number >= 1 or 'auto'") from None
+            raise InputError(f"--surface-factor = {args.surface_factor!r}: must be a number >= 1, 'auto' or "
+                             "'flexural'") from None
         if not (factor >= 1.0 and math.isfinite(factor)):
-            raise InputError(f"--surface-factor = {args.surface_factor}: must be >= 1 or 'auto'")
+            raise InputError(f"--surface-factor = {args.surface_factor}: must be >= 1, 'auto' or 'flexural'")
         start = replace(start, surface_factor=factor)
     t0 = time.perf_counter()
     x, r, lo, hi = load_specimen(args.pack) if args.pack else default_specimen(args.quick)
     surface = specimen_surface(x, r, lo, hi)
     surface_info = {}
-    if surface_auto:
+    if args.surface_factor == "auto":
         factor, surface_info = surface_factor_for_size_independence(start, x, r, lo, hi, modulus=args.modulus,
                                                                     log=lambda s: print(s, flush=True))
         start = replace(start, surface_factor=factor)
         print(f"surface factor c = {factor:.4g}: the half-width prism's modulus is that of the specimen")
+    elif args.surface_factor == "flexural":
+        factor, surface_info = surface_factor_for_flexure(start, x, r, lo, hi, modulus=args.modulus,
+                                                          log=lambda s: print(s, flush=True))
+        start = replace(start, surface_factor=factor)
+        print(f"surface factor c = {factor:.4g}: the specimen bends at its axial modulus ({args.modulus})")
     model = build_model(x, r, start, density=de_density(targets.density, r, float((hi - lo).prod())),
                         surface=surface)
     spec = make_specimen(x, r, lo, hi)
@@ -210,6 +218,8 @@ def run(args) -> int:
     info.update({"n_particles": model.n_particles, "seconds": seconds, "converged": result.converged,
                  "pack": str(args.pack) if args.pack else ("default quick" if args.quick else "default")})
     info.update({f"surface_{k}": v for k, v in surface_info.items()})
+    if surface_auto:
+        info["surface_condition"] = "size" if args.surface_factor == "auto" else "flexural"
     info["modulus"] = args.modulus
     info["damping"] = args.damping
     if friction_auto:

@@ -96,6 +96,38 @@ def static_moduli(model: DEMModel, spec: Specimen) -> tuple[float, float, float]
     return float(stress), float(stress / e[2]), float(-0.5 * (e[0] + e[1]) / e[2])
 
 
+def flexural_modulus(model: DEMModel, spec: Specimen, lo, hi, modulus: str = "platens", *,
+                     stiffness: sp.spmatrix | None = None) -> float:
+    """The specimen's static flexural modulus E_f = M / (kappa I) about its y axis, by one linear solve: the platen
+    spheres take u_z = (x - x_c)(z - z_mid) (each platen rotated by a unit curvature's end slope, free across, as
+    `elastic_mode` moves them for a unit strain), M is the moment of the top platen's reaction about x_c (the mean
+    of both platens'), I = W_y W_x^3 / 12 of the nominal section [lo, hi]. `modulus` says where kappa is read:
+    ``platens`` the unit curvature imposed, ``gauge`` the slope along x of the interior spheres' axial strain
+    (u_z fitted by a + b x + c y + z (d + e x + f y) over `spec.interior`: kappa = e), which the platens' end
+    zones do not enter, as `elastic_mode`'s gauge E. For a homogeneous continuum in pure bending E_f = E."""
+    if modulus not in MODULI:
+        raise InputError(f"modulus = {modulus!r}: must be one of {', '.join(MODULI)}")
+    x = model.particle_x0
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    K = network_stiffness(model) if stiffness is None else stiffness
+    zmid = 0.5 * (x[spec.top, 2].mean() + x[spec.bottom, 2].mean())
+    xc = 0.5 * (lo[0] + hi[0])
+    platens = np.concatenate([spec.bottom, spec.top])
+    u = solve_network(K, 6 * platens + 2, (x[platens, 0] - xc) * (x[platens, 2] - zmid), x)
+    f = K @ u
+    moment = 0.5 * (((x[spec.top, 0] - xc) * f[6 * spec.top + 2]).sum()
+                    - ((x[spec.bottom, 0] - xc) * f[6 * spec.bottom + 2]).sum())
+    kappa = 1.0
+    if modulus == "gauge":
+        xi = x[spec.interior]
+        A = np.stack([np.ones(len(xi)), xi[:, 0], xi[:, 1], xi[:, 2], xi[:, 0] * xi[:, 2], xi[:, 1] * xi[:, 2]],
+                     axis=1)
+        coef, *_ = np.linalg.lstsq(A, u.reshape(-1, 6)[spec.interior, 2], rcond=None)
+        kappa = float(coef[4])
+    inertia = float((hi[1] - lo[1]) * (hi[0] - lo[0]) ** 3 / 12.0)
+    return float(moment / (kappa * inertia))
+
+
 def network_stiffness(model: DEMModel) -> sp.csc_matrix:
     """The intact link network's stiffness at the reference configuration (`femdem.dem.stiffness`)."""
     return link_network_stiffness(model.particle_x0, model.particle_radius, model.link_pairs, model.link_kn,

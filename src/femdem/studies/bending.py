@@ -23,7 +23,10 @@ T / (2 N), N spheres across.
 three parameter sets of `femdem.materials.builtin`: the built-in calibration (`DEFAULT_PARAMS`), the one
 calibrated with the free-surface correction and E on a gauge over the specimen's middle (`SURFACE_PARAMS`,
 `femdem calibrate --surface-factor auto --modulus gauge`: `surface_stiffness_ratio`) and with the correction and
-E between the platens (`SURFACE_PLATENS_PARAMS`: `surface_platens_stiffness_ratio`).
+E between the platens (`SURFACE_PLATENS_PARAMS`: `surface_platens_stiffness_ratio`), and with the correction's c
+from the condition that the calibration specimen bends at its axial modulus, E on a gauge
+(`SURFACE_FLEXURAL_PARAMS`, `femdem calibrate --surface-factor flexural --modulus gauge`:
+`surface_flexural_stiffness_ratio`).
 
 The causes, separated:
 - *calibration specimen's size*: the static E of a T x T x 2T prism with the same N across, between the platens
@@ -55,7 +58,7 @@ from femdem.errors import InputError
 from femdem.studies.options import with_defaults
 
 DESCRIPTION = "flexural stiffness of a DEM strip against hex8 FE at the calibrated E, 5 to 40 spheres across"
-HEADLINE = ("surface_stiffness_ratio", "uniaxial_young")
+HEADLINE = ("surface_flexural_stiffness_ratio", "surface_stiffness_ratio", "uniaxial_young")
 
 FULL = {"length": 0.8, "width": 0.08, "thickness": 0.08, "across": "5,10,20", "prism_across": "5,10,20",
         "fe_divisions": "4,8,16", "spread": 0.25, "seed": 1, "young": 34e9, "poisson": 0.2, "load": 1000.0,
@@ -296,13 +299,20 @@ def fit_wall_deficit(across: list[int], young: list[float]) -> tuple[float, floa
 
 def bending_study(outdir: Path, opts: dict) -> dict:
     from femdem.dem.model import with_params
-    from femdem.materials.builtin import DEFAULT_PARAMS, SURFACE_PARAMS, SURFACE_PLATENS_PARAMS, TARGET_YOUNG
+    from femdem.materials.builtin import (
+        DEFAULT_PARAMS,
+        SURFACE_FLEXURAL_PARAMS,
+        SURFACE_PARAMS,
+        SURFACE_PLATENS_PARAMS,
+        TARGET_YOUNG,
+    )
     from femdem.progress import progress_bar
 
     t0 = time.perf_counter()
     rows = []
     fe = {}
-    sets = {"builtin": DEFAULT_PARAMS, "surface": SURFACE_PARAMS, "surface_platens": SURFACE_PLATENS_PARAMS}
+    sets = {"builtin": DEFAULT_PARAMS, "surface": SURFACE_PARAMS, "surface_platens": SURFACE_PLATENS_PARAMS,
+            "surface_flexural": SURFACE_FLEXURAL_PARAMS}
     n_tasks = 2 * len(opts["fe_list"]) + len(opts["across_list"]) * (len(sets) + bool(opts["cut"])) \
         + len(opts["prism_list"]) * len(sets)
     fe_inc = {}
@@ -369,6 +379,7 @@ def bending_study(outdir: Path, opts: dict) -> dict:
         "stiffness_ratio": stiffness["builtin"],
         "surface_stiffness_ratio": stiffness["surface"],
         "surface_platens_stiffness_ratio": stiffness["surface_platens"],
+        "surface_flexural_stiffness_ratio": stiffness["surface_flexural"],
         "cut_stiffness_ratio": cut,
         "deep_calibration_stiffness_ratio": deep,
         "wall_deficit_stiffness_ratio": predicted,
@@ -385,6 +396,7 @@ def bending_study(outdir: Path, opts: dict) -> dict:
         "wall_deficit_young_infinite": e_inf,
         "wall_profile": profile,
         "surface_factor": SURFACE_PARAMS.surface_factor,
+        "surface_flexural_factor": SURFACE_FLEXURAL_PARAMS.surface_factor,
         "seconds": seconds,
         "options": {k: v for k, v in opts.items() if not k.endswith("_list")},
     }
@@ -406,6 +418,7 @@ def _plot(path, opts, stiffness, cut, predicted, gauge, deep):
     ax.plot(n, stiffness["builtin"], "o-", label="built-in calibration")
     ax.plot(n, stiffness["surface"], "s-", label="surface factor, E on a gauge")
     ax.plot(n, stiffness["surface_platens"], "d:", label="surface factor, E between the platens")
+    ax.plot(n, stiffness["surface_flexural"], "*-", label="surface factor from the flexural condition, gauge")
     if cut:
         ax.plot(n, cut, "^--", label="centres filling the strip (built-in)")
     ax.plot(n, predicted, ":", color="grey", label="surface-layer deficit alone")
@@ -422,6 +435,7 @@ def _plot(path, opts, stiffness, cut, predicted, gauge, deep):
     bx.plot(opts["prism_list"], np.array(gauge["builtin"]) / 1e9, "o-", label="built-in calibration")
     bx.plot(opts["prism_list"], np.array(gauge["surface"]) / 1e9, "s-", label="surface factor, E on a gauge")
     bx.plot(opts["prism_list"], np.array(gauge["surface_platens"]) / 1e9, "d:", label="surface factor, platens")
+    bx.plot(opts["prism_list"], np.array(gauge["surface_flexural"]) / 1e9, "*-", label="surface factor, flexural")
     bx.axhline(TARGET_YOUNG / 1e9, color="grey", ls=":", label="calibrated E")
     bx.set_xscale("log")
     bx.minorticks_off()

@@ -1,0 +1,70 @@
+"""Free-free natural frequencies of a DEM block against hex8 of the same block: does the DEM vibrate like the
+continuum of its calibrated E, ν, ρ (bending, torsion, axial)?
+
+    NUMBA_NUM_THREADS=1 python benchmarks/strip_modes.py --size 0.4 0.08 0.08 --across 10 \
+        --params examples/params/c30_surface_flexural.toml examples/params/c30_surface.toml
+
+The FE: hex8 with incompatible modes at T/8, lumped mass, E = 34 GPa, ν = 0.2, ρ = 2400 kg/m³. The DEM: the
+packing of `femdem study bending`'s strips (radius T / (2 across), spread 0.25, seed 1), its free-surface layer on
+every face, the masses and rotational inertias of the case (ρ_DE from `de_density`). Both: the lowest modes by
+shift-invert Lanczos (ARPACK) about a small negative shift, the six rigid modes dropped. Prints one JSON line per
+model: frequencies [Hz] in ascending order and, for the DEM, their ratio to the FE's of the same rank.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+
+import numpy as np
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
+
+
+def lowest(K, mass_diag, k: int) -> np.ndarray:
+    """The k lowest non-rigid natural frequencies [Hz] of (K, diag(mass_diag))."""
+    sigma = -(2 * np.pi * 50.0) ** 2
+    vals = spla.eigsh(K.tocsc(), k=k + 6, M=sp.diags(mass_diag).tocsc(), sigma=sigma, which="LM",
+                      return_eigenvectors=False)
+    return np.sqrt(np.clip(np.sort(vals), 0, None))[6:] / (2 * np.pi)
+
+
+def main(argv=None) -> int:
+    from femdem import fem
+    from femdem.dem.model import de_density, with_params
+    from femdem.fem.model import stiffness_matrix
+    from femdem.materials.params_file import read_params
+    from femdem.materials.virtual_tests import network_stiffness
+    from femdem.studies import bending
+
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--size", type=float, nargs=3, default=[0.4, 0.08, 0.08], metavar=("L", "W", "T"))
+    p.add_argument("--across", type=int, default=10, help="spheres across the depth T")
+    p.add_argument("--modes", type=int, default=10)
+    p.add_argument("--params", nargs="+", required=True, help="PARAMS.toml files of the DEM")
+    args = p.parse_args(argv)
+    L, W, T = args.size
+    t0 = time.perf_counter()
+    mesh = fem.box_mesh([0, 0, 0], [L, W, T], T / 8)
+    model = fem.build_model(mesh, fem.LinearElastic(34e9, 0.2, 2400.0), incompatible_modes=True)
+    f_fe = lowest(stiffness_matrix(model), np.repeat(model.node_mass, 3), args.modes)
+    print(json.dumps({"model": "hex8 incompatible T/8", "f": [round(v, 1) for v in f_fe],
+                      "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
+    opts = bending.parse_options({"length": L, "width": W, "thickness": T, "zone_margin": 0.5}, True)
+    x, r = bending.strip_packing(opts, args.across)
+    base = bending.strip_model(opts, x, r)
+    mass = de_density(2400.0, r, L * W * T) * 4.0 / 3.0 * np.pi * r**3
+    mass_diag = np.repeat(np.stack([mass, 0.4 * mass * r**2], axis=1), 3, axis=1).ravel()
+    for path in args.params:
+        t0 = time.perf_counter()
+        params, _ = read_params(path)
+        f_de = lowest(network_stiffness(with_params(base, params)), mass_diag, args.modes)
+        print(json.dumps({"model": str(path), "spheres": len(x), "f": [round(v, 1) for v in f_de],
+                          "ratio": [round(a / b, 4) for a, b in zip(f_de, f_fe)],
+                          "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
