@@ -33,6 +33,7 @@ def lowest(K, mass_diag, k: int) -> np.ndarray:
 def main(argv=None) -> int:
     from femdem import fem
     from femdem.dem.model import de_density, with_params
+    from femdem.dem.surface import box_inside, free_surface_spheres
     from femdem.fem.model import stiffness_matrix
     from femdem.materials.params_file import read_params
     from femdem.materials.virtual_tests import network_stiffness
@@ -43,6 +44,9 @@ def main(argv=None) -> int:
     p.add_argument("--across", type=int, default=10, help="spheres across the depth T")
     p.add_argument("--modes", type=int, default=10)
     p.add_argument("--params", nargs="+", required=True, help="PARAMS.toml files of the DEM")
+    p.add_argument("--unscaled-face-shear", action="store_true",
+                   help="an experiment: the free-surface layer's links keep c times their normal stiffness but "
+                        "their unscaled shear stiffness (docs/notes/bending-2026-12.md)")
     args = p.parse_args(argv)
     L, W, T = args.size
     t0 = time.perf_counter()
@@ -54,13 +58,19 @@ def main(argv=None) -> int:
     opts = bending.parse_options({"length": L, "width": W, "thickness": T, "zone_margin": 0.5}, True)
     x, r = bending.strip_packing(opts, args.across)
     base = bending.strip_model(opts, x, r)
+    surface = free_surface_spheres(x, r, box_inside((0, 0, 0), (L, W, T)))
     mass = de_density(2400.0, r, L * W * T) * 4.0 / 3.0 * np.pi * r**3
     mass_diag = np.repeat(np.stack([mass, 0.4 * mass * r**2], axis=1), 3, axis=1).ravel()
     for path in args.params:
         t0 = time.perf_counter()
         params, _ = read_params(path)
-        f_de = lowest(network_stiffness(with_params(base, params)), mass_diag, args.modes)
-        print(json.dumps({"model": str(path), "spheres": len(x), "f": [round(v, 1) for v in f_de],
+        model = with_params(base, params)
+        if args.unscaled_face_shear:
+            face = surface[model.link_pairs[:, 0]] & surface[model.link_pairs[:, 1]]
+            model.link_ks[face] /= params.surface_factor
+        f_de = lowest(network_stiffness(model), mass_diag, args.modes)
+        print(json.dumps({"model": str(path) + (" (face shear unscaled)" if args.unscaled_face_shear else ""),
+                          "spheres": len(x), "f": [round(v, 1) for v in f_de],
                           "ratio": [round(a / b, 4) for a, b in zip(f_de, f_fe)],
                           "seconds": round(time.perf_counter() - t0, 1)}), flush=True)
     return 0
