@@ -20,7 +20,7 @@ that closed form, and the finest incompatible-mode mesh is the reference; the DE
 T / (2 N), N spheres across.
 
 `stiffness_ratio` = E_b of the DEM / E_b of converged hex8 (1: the DEM bends like the continuum; < 1: softer), for
-three parameter sets of `femdem.materials.builtin`: the built-in calibration (`DEFAULT_PARAMS`), the one
+four parameter sets of `femdem.materials.builtin`: the built-in calibration (`DEFAULT_PARAMS`), the one
 calibrated with the free-surface correction and E on a gauge over the specimen's middle (`SURFACE_PARAMS`,
 `femdem calibrate --surface-factor auto --modulus gauge`: `surface_stiffness_ratio`) and with the correction and
 E between the platens (`SURFACE_PLATENS_PARAMS`: `surface_platens_stiffness_ratio`), and with the correction's c
