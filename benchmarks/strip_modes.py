@@ -8,7 +8,9 @@ The FE: hex8 with incompatible modes at T/8, lumped mass, E = 34 GPa, ν = 0.2, 
 packing of `femdem study bending`'s strips (radius T / (2 across), spread 0.25, seed 1), its free-surface layer on
 every face, the masses and rotational inertias of the case (ρ_DE from `de_density`). Both: the lowest modes by
 shift-invert Lanczos (ARPACK) about a small negative shift, the six rigid modes dropped. Prints one JSON line per
-model: frequencies [Hz] in ascending order and, for the DEM, their ratio to the FE's of the same rank.
+model: frequencies [Hz] in ascending order and, for the DEM, their ratio to the FE's of the same rank; and the
+DEM's mass moments over the continuum's (the spheres' centres lie inside the faces: a torsion or edge mode's
+frequency rises by 1/sqrt of its ratio with no stiffness in it).
 """
 
 from __future__ import annotations
@@ -61,6 +63,16 @@ def main(argv=None) -> int:
     surface = free_surface_spheres(x, r, box_inside((0, 0, 0), (L, W, T)))
     mass = de_density(2400.0, r, L * W * T) * 4.0 / 3.0 * np.pi * r**3
     mass_diag = np.repeat(np.stack([mass, 0.4 * mass * r**2], axis=1), 3, axis=1).ravel()
+    # where the spheres' mass sits: their centres lie inside the faces, so the block's mass moments are smaller
+    # than the continuum's of the same mass (a torsion or edge mode's frequency rises by 1/sqrt of the ratio)
+    d = x - 0.5 * np.array([L, W, T])
+    rho_v = 2400.0 * L * W * T
+    print(json.dumps({"mass_moments_over_continuum": {
+        "polar_x": float(((mass * (d[:, 1]**2 + d[:, 2]**2)).sum() + (0.4 * mass * r**2).sum())
+                         / (rho_v * (W**2 + T**2) / 12)),
+        "second_x": float((mass * d[:, 0]**2).sum() / (rho_v * L**2 / 12)),
+        "second_y": float((mass * d[:, 1]**2).sum() / (rho_v * W**2 / 12)),
+        "second_z": float((mass * d[:, 2]**2).sum() / (rho_v * T**2 / 12))}}), flush=True)
     for path in args.params:
         t0 = time.perf_counter()
         params, _ = read_params(path)
