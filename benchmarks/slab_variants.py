@@ -1,4 +1,4 @@
-"""Which part of the slab set-up makes the coupled and pure-DEM histories differ: the coupled model of a finished
+"""Which part of the slab set-up moves how far the coupled and pure-DEM histories differ: the coupled model of a finished
 `femdem study adaptive` (its fixed core) rerun with one thing changed, against the study's own pure-DEM run, and
 both models rerun on line supports.
 
