@@ -43,11 +43,6 @@ def main(argv=None) -> int:
     fz, moment, zone = bending.four_point(x, x[:, 2] > T - 1.5 * rm, x[:, 2] < 1.5 * rm, opts, max(opts["band"], rm))
     bend = np.zeros(6 * len(x))
     bend[2::6] = fz
-    ends = x[:, 0] < 2 * rm, x[:, 0] > L - 2 * rm
-    pull = np.zeros(6 * len(x))
-    pull[6 * np.flatnonzero(ends[0])] = -1.0 / ends[0].sum()
-    pull[6 * np.flatnonzero(ends[1])] = 1.0 / ends[1].sum()
-    mid = np.abs(x[:, 0] - L / 2) < L / 4
     a, b = base.link_pairs[:, 0], base.link_pairs[:, 1]
     n, la, lb = link_frames(x, r, base.link_pairs)
     midpoint = 0.5 * (x[a] + x[b])
@@ -64,8 +59,7 @@ def main(argv=None) -> int:
         params = DEFAULT_PARAMS if path == "builtin" else read_params(path)[0]
         m = with_params(base, params)
         K = network_stiffness(m).tocsr()
-        u = solve_network(K, fixed, np.zeros(len(fixed)), x, load=pull)
-        axial = 1.0 / (W * T) / np.polyfit(x[mid, 0], u[6 * np.flatnonzero(mid)], 1)[0]
+        axial = bending.dem_axial_modulus(opts, m, K)
         u = solve_network(K, fixed, np.zeros(len(fixed)), x, load=bend).reshape(-1, 6)
         xs = x[zone, 0] - L / 2
         (_, _, c), *_ = np.linalg.lstsq(np.stack([np.ones_like(xs), xs, xs * xs], axis=1), u[zone, 2], rcond=None)

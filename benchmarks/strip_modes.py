@@ -61,14 +61,15 @@ def main(argv=None) -> int:
     x, r = bending.strip_packing(opts, args.across)
     base = bending.strip_model(opts, x, r)
     surface = free_surface_spheres(x, r, box_inside((0, 0, 0), (L, W, T)))
-    mass = de_density(2400.0, r, L * W * T) * 4.0 / 3.0 * np.pi * r**3
-    mass_diag = np.repeat(np.stack([mass, 0.4 * mass * r**2], axis=1), 3, axis=1).ravel()
+    scale = de_density(2400.0, r, L * W * T) / 2400.0       # strip_model's spheres are of density 2400
+    mass, inertia = scale * base.particle_mass, scale * base.particle_inertia
+    mass_diag = np.repeat(np.stack([mass, inertia], axis=1), 3, axis=1).ravel()
     # where the spheres' mass sits: their centres lie inside the faces, so the block's mass moments are smaller
     # than the continuum's of the same mass (a torsion or edge mode's frequency rises by 1/sqrt of the ratio)
     d = x - 0.5 * np.array([L, W, T])
     rho_v = 2400.0 * L * W * T
     print(json.dumps({"mass_moments_over_continuum": {
-        "polar_x": float(((mass * (d[:, 1]**2 + d[:, 2]**2)).sum() + (0.4 * mass * r**2).sum())
+        "polar_x": float(((mass * (d[:, 1]**2 + d[:, 2]**2)).sum() + inertia.sum())
                          / (rho_v * (W**2 + T**2) / 12)),
         "second_x": float((mass * d[:, 0]**2).sum() / (rho_v * L**2 / 12)),
         "second_y": float((mass * d[:, 1]**2).sum() / (rho_v * W**2 / 12)),

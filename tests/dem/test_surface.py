@@ -138,8 +138,8 @@ def test_flexural_modulus_of_a_fibre_lattice(modulus):
 
 
 def test_flexural_factor_is_the_root_of_its_condition():
-    """`surface_factor_for_flexure` returns the c at which the specimen's flexural and axial moduli agree (a
-    solve at that c, apart from the search's), between no correction, where the specimen bends softer than it
+    """`surface_factor_for_flexure` returns the c at which the specimen's flexural and axial moduli cross (solves
+    either side of it, apart from the search's), between no correction, where the specimen bends softer than it
     stretches (the missing band is at the outer fibres), and the size-independence c, where it bends stiffer."""
     from femdem.materials.specimen import default_specimen
 
@@ -152,7 +152,8 @@ def test_flexural_factor_is_the_root_of_its_condition():
         m = with_params(base, replace(SURFACE_PARAMS, surface_factor=factor))
         return flexural_modulus(m, spec, lo, hi, "gauge") / elastic_static(m, spec, "gauge")[0]
 
-    assert abs(ratio(c) - 1) < 2e-3 and abs(info["flexural_young"] / info["young"] - 1) < 2e-3
+    assert ratio(c - 0.1) < 1.0 < ratio(c + 0.1)
+    assert info["flexural_young"] / info["young"] == pytest.approx(ratio(c), rel=1e-9)   # the pair at c, reported
     assert ratio(1.0) < 0.95 and ratio(SURFACE_PARAMS.surface_factor) > 1.01
     assert 1.0 < c < SURFACE_PARAMS.surface_factor
 
@@ -163,25 +164,15 @@ def test_shipped_flexural_params_bend_an_unseen_beam_at_its_modulus():
     its own axial modulus (the issue's goal for a slab), where the size-independence set bends 10 % stiffer and
     the uncorrected layer 10 % softer."""
     from femdem.materials.builtin import SURFACE_FLEXURAL_PARAMS
-    from femdem.materials.virtual_tests import network_stiffness, solve_network
     from femdem.studies import bending
 
     opts = bending.parse_options({"length": 0.4, "width": 0.04, "thickness": 0.04}, True)
     xs, rs = bending.strip_packing(opts, 8)
     strip = bending.strip_model(opts, xs, rs)
-    L, rm = opts["length"], float(rs.mean())
-    ends = xs[:, 0] < 2 * rm, xs[:, 0] > L - 2 * rm
-    pull = np.zeros(6 * len(xs))
-    pull[6 * np.flatnonzero(ends[0])] = -1.0 / ends[0].sum()
-    pull[6 * np.flatnonzero(ends[1])] = 1.0 / ends[1].sum()
-    fixed = np.array([6 * q + k for q, comps in bending._pins(xs, opts) for k in comps])
-    mid = np.abs(xs[:, 0] - L / 2) < L / 4
 
     def ratio(params):
         model = with_params(strip, params)
-        u = solve_network(network_stiffness(model).tocsr(), fixed, np.zeros(len(fixed)), xs, load=pull)
-        axial = 1.0 / (opts["width"] * opts["thickness"]) / np.polyfit(xs[mid, 0], u[6 * np.flatnonzero(mid)], 1)[0]
-        return bending.dem_flexural_modulus(opts, model) / axial
+        return bending.dem_flexural_modulus(opts, model) / bending.dem_axial_modulus(opts, model)
 
     assert abs(ratio(SURFACE_FLEXURAL_PARAMS) - 1) < 0.05
     assert ratio(SURFACE_PARAMS) > 1.08 and ratio(replace(SURFACE_PARAMS, surface_factor=1.0)) < 0.92

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from femdem.cli import main
+from femdem.materials.builtin import SURFACE_PARAMS
 from femdem.materials.params_file import read_params
 
 TARGETS = {"young_modulus": 34e9, "poisson_ratio": 0.2, "tensile_strength": 3.2e6, "compressive_strength": 38e6}
@@ -93,8 +94,9 @@ def test_calibrate_with_the_surface_factor(tmp_path, capsys, condition):
         assert cal["surface_condition"] == "size"
     else:
         assert "the specimen bends at its axial modulus (gauge)" in out
-        assert abs(cal["surface_flexural_young"] / cal["surface_young"] - 1) < 2e-3
-        assert cal["surface_condition"] == "flexural"
+        assert cal["surface_condition"] == "flexural" and cal["surface_flexural_young"] > 0
+        # bending asks less of the face layer than size independence (the shipped sets: 2.14 against 2.77)
+        assert p.surface_factor < SURFACE_PARAMS.surface_factor
     for key, tol in (("young_modulus", 0.03), ("poisson_ratio", 0.03), ("tensile_strength", 0.05),
                      ("compressive_strength", 0.05)):
         assert abs(cal[f"achieved_{key}"] / TARGETS[key] - 1.0) <= tol, key

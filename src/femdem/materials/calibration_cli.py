@@ -144,8 +144,13 @@ def run(args) -> int:
                         contact_friction_angle=math.radians(args.contact_friction_angle), softening=args.softening,
                         gamma=args.gamma, rolling_stiffness=args.rolling_stiffness,
                         shear_softening=args.shear_softening, moment_limit=args.moment_limit)
-    surface_auto = args.surface_factor in ("auto", "flexural")
-    if not surface_auto:
+    # the conditions that find c: (search, what it makes hold, the name written beside it)
+    conditions = {"auto": (surface_factor_for_size_independence, "the half-width prism's modulus is that of the "
+                           "specimen", "size"),
+                  "flexural": (surface_factor_for_flexure, f"the specimen bends at its axial modulus "
+                               f"({args.modulus})", "flexural")}
+    condition = conditions.get(args.surface_factor)
+    if condition is None:
         try:
             factor = float(args.surface_factor)
         except ValueError:
@@ -158,16 +163,12 @@ def run(args) -> int:
     x, r, lo, hi = load_specimen(args.pack) if args.pack else default_specimen(args.quick)
     surface = specimen_surface(x, r, lo, hi)
     surface_info = {}
-    if args.surface_factor == "auto":
-        factor, surface_info = surface_factor_for_size_independence(start, x, r, lo, hi, modulus=args.modulus,
-                                                                    log=lambda s: print(s, flush=True))
+    if condition is not None:
+        search, holds, name = condition
+        factor, surface_info = search(start, x, r, lo, hi, modulus=args.modulus, log=lambda s: print(s, flush=True))
+        surface_info["condition"] = name
         start = replace(start, surface_factor=factor)
-        print(f"surface factor c = {factor:.4g}: the half-width prism's modulus is that of the specimen")
-    elif args.surface_factor == "flexural":
-        factor, surface_info = surface_factor_for_flexure(start, x, r, lo, hi, modulus=args.modulus,
-                                                          log=lambda s: print(s, flush=True))
-        start = replace(start, surface_factor=factor)
-        print(f"surface factor c = {factor:.4g}: the specimen bends at its axial modulus ({args.modulus})")
+        print(f"surface factor c = {factor:.4g}: {holds}")
     model = build_model(x, r, start, density=de_density(targets.density, r, float((hi - lo).prod())),
                         surface=surface)
     spec = make_specimen(x, r, lo, hi)
@@ -218,8 +219,6 @@ def run(args) -> int:
     info.update({"n_particles": model.n_particles, "seconds": seconds, "converged": result.converged,
                  "pack": str(args.pack) if args.pack else ("default quick" if args.quick else "default")})
     info.update({f"surface_{k}": v for k, v in surface_info.items()})
-    if surface_auto:
-        info["surface_condition"] = "size" if args.surface_factor == "auto" else "flexural"
     info["modulus"] = args.modulus
     info["damping"] = args.damping
     if friction_auto:

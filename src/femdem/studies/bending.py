@@ -246,6 +246,25 @@ def dem_flexural_modulus(opts: dict, m) -> float:
     return curvature_modulus(x, u[2::6], zone, moment, opts)
 
 
+def dem_axial_modulus(opts: dict, m, K=None) -> float:
+    """The axial modulus of the DEM strip model `m`: pulled by end forces on the spheres within 2 mean radii of
+    each end, the strain fitted over its middle half (the pins of `dem_flexural_modulus`); `K` its
+    `network_stiffness`, if the caller has it."""
+    from femdem.materials.virtual_tests import network_stiffness, solve_network
+
+    x, r, L = m.particle_x0, m.particle_radius, opts["length"]
+    rm = float(r.mean())
+    pull = np.zeros(6 * len(x))
+    for end, sign in ((x[:, 0] < 2 * rm, -1.0), (x[:, 0] > L - 2 * rm, 1.0)):
+        pull[6 * np.flatnonzero(end)] = sign / end.sum()
+    fixed = np.array([6 * p + c for p, comps in _pins(x, opts) for c in comps])
+    K = network_stiffness(m).tocsr() if K is None else K
+    u = solve_network(K, fixed, np.zeros(len(fixed)), x, load=pull)
+    mid = np.abs(x[:, 0] - L / 2) < L / 4
+    strain = np.polyfit(x[mid, 0], u[6 * np.flatnonzero(mid)], 1)[0]
+    return float(1.0 / (opts["width"] * opts["thickness"]) / strain)
+
+
 def prism_moduli(opts: dict, across: int, sets: dict) -> tuple[dict, int]:
     """Static E of a T x T x 2T prism with `across` spheres across (its lateral faces its free-surface layer) for
     each parameter set of `sets`: {name: (E between the platens, E on a gauge over its middle)}
